@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.25)
+project(cdpr_servo VERSION 0.1.0 LANGUAGES CXX)
+
+# House rules (DESIGN.md): C++23 on GCC 12, warnings as errors, one library per layer.
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CDPR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CDPR_BUILD_BENCH "Build the Google Benchmark binaries" ON)
+option(CDPR_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+set(CDPR_WARNINGS -Wall -Wextra -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+# Third-party headers are included as SYSTEM so their warnings never fail our build.
+
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Helper: one library per layer, sources globbed so adding a module needs no CMake edit.
+function(cdpr_layer name)
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+  add_library(cdpr_${name} STATIC ${srcs})
+  target_include_directories(cdpr_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_compile_options(cdpr_${name} PRIVATE ${CDPR_WARNINGS})
+endfunction()
+
+add_subdirectory(src/core)
+add_subdirectory(src/robot)
+foreach(layer sim vision calib control io runtime)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/src/${layer}/CMakeLists.txt)
+    add_subdirectory(src/${layer})
+  endif()
+endforeach()
+add_subdirectory(apps)
+
+if(CDPR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+if(CDPR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(CDPR_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
+install(TARGETS cdpr RUNTIME DESTINATION bin)
+install(FILES config/default.yaml config/sim.yaml DESTINATION share/cdpr-servo/config)

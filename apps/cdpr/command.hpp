@@ -1,0 +1,29 @@
+// Shared plumbing of the `cdpr` subcommands: each command file adds itself to the app
+// (registered in main.cpp) and reports its exit status through the context.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+namespace cdpr::cli {
+
+/// Bad arguments or unreadable input: a one-line message and exit status 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Context {
+  int exit_code = 0;
+};
+
+/// Prints one JSON document on one line (JSON Lines).
+void print_json(const nlohmann::json& j);
+
+void add_kinematics_command(CLI::App& app, Context& ctx);
+// Further commands register here (detect, calibrate, board, sim, ctl).
+
+}  // namespace cdpr::cli

@@ -1,0 +1,40 @@
+// cdpr: the command line for everything a user does by hand (git-style subcommands).
+#include <cstdio>
+#include <iostream>
+
+#include "command.hpp"
+#include "cdpr/core/yaml_reader.hpp"
+
+namespace cdpr::cli {
+void print_json(const nlohmann::json& j) { std::cout << j.dump() << "\n" << std::flush; }
+}  // namespace cdpr::cli
+
+int main(int argc, char** argv) {
+  using namespace cdpr::cli;
+  CLI::App app{"cdpr: detect, calibrate, plan, bring up a board and command the cdpr-servo daemon"};
+  app.require_subcommand(1);
+  Context ctx;
+  add_kinematics_command(app, ctx);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::CallForAllHelp&) {
+    std::cout << app.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "cdpr: " << e.what() << " (try --help)\n";
+    return 2;
+  } catch (const cdpr::ConfigError& e) {
+    std::cerr << "cdpr: " << e.what() << "\n";
+    return 2;
+  } catch (const UsageError& e) {
+    std::cerr << "cdpr: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cdpr: " << e.what() << "\n";
+    return 1;
+  }
+  return ctx.exit_code;
+}

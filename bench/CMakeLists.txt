@@ -1,0 +1,10 @@
+find_package(benchmark REQUIRED)
+# One benchmark binary per bench/*_bench.cpp; each measures the project and its baseline.
+file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(src ${benches})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE cdpr_all benchmark::benchmark benchmark::benchmark_main)
+  target_compile_options(${name} PRIVATE ${CDPR_WARNINGS})
+  target_compile_definitions(${name} PRIVATE CDPR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()

@@ -1,0 +1,39 @@
+// The `vision:` and `camera:` config sections (landmark detection and measurement).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace cdpr {
+
+class YamlMap;
+
+/// A red square fixed to the frame (pulley landmark), centred at center_mm in the world frame.
+struct FixedLandmarkConfig {
+  std::string name;
+  double size_mm = 80.0;
+  Eigen::Vector2d center_mm = Eigen::Vector2d::Zero();
+};
+
+struct VisionConfig {
+  int excess_red_threshold = 38;
+  /// scale | similarity | homography | pose | auto
+  std::string measurement = "auto";
+  double effector_size_mm = 111.0;
+  /// z of the effector landmark plane relative to the fixed landmarks; negative = toward the camera.
+  double effector_plane_offset_mm = 0.0;
+  std::vector<FixedLandmarkConfig> fixed_landmarks{
+      {"pulley_ul", 80.0, Eigen::Vector2d(0, 0)}, {"pulley_ur", 80.0, Eigen::Vector2d(940, 0)}};
+};
+
+struct CameraConfig {
+  /// OpenCV YAML with camera_matrix, distortion_coefficients; resolved relative to the config file.
+  std::string intrinsics_file;
+};
+
+void parse_vision_section(YamlMap& m, VisionConfig& out);
+void parse_camera_section(YamlMap& m, CameraConfig& out, const std::string& config_dir);
+
+}  // namespace cdpr

@@ -1,0 +1,29 @@
+// Non-owning views of 8-bit image planes, shared by the camera sources (io/), the vision
+// pipeline and the simulator. A view never allocates; its owner keeps the pixels alive.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace cdpr {
+
+/// One 8-bit plane: `data[y * stride + x]`, stride in bytes.
+struct PlaneView {
+  const std::uint8_t* data = nullptr;
+  int width = 0;
+  int height = 0;
+  std::ptrdiff_t stride = 0;
+
+  bool empty() const { return data == nullptr || width <= 0 || height <= 0; }
+  const std::uint8_t* row(int y) const { return data + static_cast<std::ptrdiff_t>(y) * stride; }
+};
+
+/// Full-range BT.601 YCbCr (JPEG) planes as a webcam's MJPEG decodes to. Chroma planes may be
+/// subsampled (4:2:0: half width and height, 4:2:2: half width); their sizes say which.
+struct YCbCrView {
+  PlaneView y;
+  PlaneView cb;
+  PlaneView cr;
+};
+
+}  // namespace cdpr

@@ -1,0 +1,65 @@
+#include "cdpr/core/config.hpp"
+
+namespace cdpr {
+
+std::string directory_of(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  if (slash == 0) return "/";
+  return path.substr(0, slash);
+}
+
+namespace {
+
+std::string resolve(const std::string& dir, const std::string& p) {
+  if (p.empty() || p.front() == '/') return p;
+  return dir + "/" + p;
+}
+
+// A calibration file overrides only the robot/drives values it holds (DESIGN.md, issue 4).
+void apply_calibration_file(Config& cfg, const std::string& path) {
+  YamlMap top(load_yaml_file(path), path, "");
+  if (auto robot = top.map("robot")) parse_robot_section(*robot, cfg.robot, false);
+  if (auto drives = top.map("drives")) parse_drives_section(*drives, cfg.drives);
+  // sigma: and fit: describe the estimate; the robot model does not use them.
+  top.raw("sigma");
+  top.raw("fit");
+  top.finish();
+}
+
+Config parse_root(const YAML::Node& root, const std::string& name, const std::string& dir) {
+  Config cfg;
+  cfg.source_file = name;
+  YamlMap top(root, name, "");
+  auto robot = top.map("robot");
+  if (!robot) top.fail("robot", "required section is missing");
+  parse_robot_section(*robot, cfg.robot, true);
+  if (auto drives = top.map("drives")) parse_drives_section(*drives, cfg.drives);
+  if (auto vision = top.map("vision")) parse_vision_section(*vision, cfg.vision);
+  if (auto camera = top.map("camera")) parse_camera_section(*camera, cfg.camera, dir);
+  std::string calib;
+  top.read("calibration_file", calib);
+  top.finish();
+  if (!calib.empty()) {
+    cfg.calibration_file = resolve(dir, calib);
+    apply_calibration_file(cfg, cfg.calibration_file);
+  }
+  finalize_robot_config(cfg.robot, cfg.drives, name);
+  return cfg;
+}
+
+}  // namespace
+
+Config load_config(const std::string& path) { return parse_root(load_yaml_file(path), path, directory_of(path)); }
+
+Config parse_config(const std::string& yaml_text, const std::string& name, const std::string& dir) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  }
+  return parse_root(root, name, dir);
+}
+
+}  // namespace cdpr

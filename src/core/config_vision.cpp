@@ -1,0 +1,44 @@
+#include "cdpr/core/config_vision.hpp"
+
+#include "cdpr/core/yaml_reader.hpp"
+
+namespace cdpr {
+
+void parse_vision_section(YamlMap& m, VisionConfig& out) {
+  m.read("excess_red_threshold", out.excess_red_threshold, Range{1, 255});
+  if (m.read("measurement", out.measurement)) {
+    const std::string& s = out.measurement;
+    if (s != "scale" && s != "similarity" && s != "homography" && s != "pose" && s != "auto") {
+      m.fail("measurement", "expected one of scale, similarity, homography, pose, auto; got '" + s + "'");
+    }
+  }
+  if (auto eff = m.map("effector")) {
+    eff->read("size_mm", out.effector_size_mm, Range{1, 2000});
+    eff->finish();
+  }
+  m.read("effector_plane_offset_mm", out.effector_plane_offset_mm, Range{-1000, 1000});
+  if (m.has("fixed_landmarks")) {
+    std::vector<FixedLandmarkConfig> list;
+    for (auto& lm : m.map_list("fixed_landmarks")) {
+      FixedLandmarkConfig f;
+      lm.require("name", f.name);
+      lm.require("size_mm", f.size_mm, Range{1, 2000});
+      lm.require("center_mm", f.center_mm, Range{-1e5, 1e5});
+      lm.finish();
+      list.push_back(f);
+    }
+    if (list.empty()) m.fail("fixed_landmarks", "at least one fixed landmark is needed");
+    out.fixed_landmarks = std::move(list);
+  }
+  m.finish();
+}
+
+void parse_camera_section(YamlMap& m, CameraConfig& out, const std::string& config_dir) {
+  if (m.read("intrinsics_file", out.intrinsics_file) && !out.intrinsics_file.empty() &&
+      out.intrinsics_file.front() != '/') {
+    out.intrinsics_file = config_dir + "/" + out.intrinsics_file;
+  }
+  m.finish();
+}
+
+}  // namespace cdpr
