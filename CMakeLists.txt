@@ -27,11 +27,18 @@ find_package(CLI11 REQUIRED)
 # Helper: one library per layer, sources globbed so adding a module needs no CMake edit.
 function(cdpr_layer name)
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+  if(NOT srcs)  # a layer whose first module is still to come
+    set(srcs ${CMAKE_CURRENT_BINARY_DIR}/empty_layer.cpp)
+    file(WRITE ${srcs} "// no modules yet\n")
+  endif()
   add_library(cdpr_${name} STATIC ${srcs})
   target_include_directories(cdpr_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
   target_compile_options(cdpr_${name} PRIVATE ${CDPR_WARNINGS})
 endfunction()
 
+if(EXISTS ${PROJECT_SOURCE_DIR}/lcm/CMakeLists.txt)
+  add_subdirectory(lcm)  # generated LCM message types (C++ and Java)
+endif()
 add_subdirectory(src/core)
 add_subdirectory(src/robot)
 foreach(layer sim vision calib control io runtime)

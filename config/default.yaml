@@ -54,6 +54,36 @@ camera:
   # OpenCV YAML (camera_matrix, distortion_coefficients), relative to this file; "" = none.
   intrinsics_file: ""
 
+motion:
+  # Trajectory limits (cdpr board run, the control loop). World frame, mm and s.
+  max_speed_mm_s: 100            # Cartesian speed limit along the path, mm/s, default 100
+  max_accel_mm_s2: 500           # Cartesian acceleration limit (tangential + centripetal), mm/s^2, default 500
+  max_cable_speed_mm_s: 150      # speed limit of every cable, mm/s, default 150
+  # The Cartesian path executed between two segment ends (straight in cable space, targets on
+  # the step grid) stays this close to the intended path, mm, default 0.05.
+  deviation_tolerance_mm: 0.05
+  max_segment_time_s: 0.05       # longest planned duration of one G1 segment, s, default 0.05
+  # Largest velocity-vector jump at a polyline corner, mm/s, default 2 (0 = stop at every corner).
+  corner_speed_jump_mm_s: 2
+  corner_stop_angle_deg: 45      # corners turning by this much or more always stop, deg, default 45
+  feasibility_step_mm: 1         # spacing of the workspace/tension checks along a path, mm, default 1
+
+calibration:
+  # Geometry calibration (cdpr calibrate geometry / plan) and the gates a result must pass.
+  mode: auto                     # auto | camera | steps_only; auto = camera when any sample has x_mm, y_mm
+  camera_sigma_mm: 0.5           # 1-sigma of a camera position per axis, mm, when the CSV has no sigma columns
+  cable_sigma_mm: 0.05           # 1-sigma of a cable length from the steps (slack, stretch), mm
+  robust_loss_scale: 3.0         # Cauchy loss scale, in sigmas of the normalised residuals, [0.1, 1000]
+  outlier_threshold_sigma: 5.0   # samples with a normalised residual above this are rejected (listed by row)
+  fit_pulley_radius: false       # also estimate robot.pulley_radius_mm (needs pulley_radius_mm > 0)
+  max_iterations: 200            # Levenberg-Marquardt iterations per solve stage
+  min_samples: 20                # gate: samples kept after rejection
+  min_spread_fraction: 0.5       # gate: kept poses span this fraction of the workspace width and height, [0, 1]
+  max_rms_mm: 0.5                # gate: RMS of the kept residuals (cable and camera), mm
+  max_residual_mm: 2.0           # gate: largest kept residual, mm (>= max_rms_mm)
+  max_rejected_fraction: 0.25    # gate: at most this fraction of the samples rejected, [0, 1]
+  plan_grid_mm: 20               # candidate grid spacing of `cdpr calibrate plan`, mm
+
 # Optional calibration result (cdpr calibrate geometry --out); its robot/drives values override
 # the ones above. Relative to this file; "" = none.
 calibration_file: ""

@@ -37,6 +37,11 @@ Config parse_root(const YAML::Node& root, const std::string& name, const std::st
   if (auto drives = top.map("drives")) parse_drives_section(*drives, cfg.drives);
   if (auto vision = top.map("vision")) parse_vision_section(*vision, cfg.vision);
   if (auto camera = top.map("camera")) parse_camera_section(*camera, cfg.camera, dir);
+  if (auto calibration = top.map("calibration")) parse_calibration_section(*calibration, cfg.calibration);
+  if (auto motion = top.map("motion")) parse_motion_section(*motion, cfg.motion);
+  if (auto board = top.map("board")) parse_board_section(*board, cfg.board);
+  if (auto control = top.map("control")) parse_control_section(*control, cfg.control);
+  if (auto sim = top.map("sim")) parse_sim_section(*sim, cfg.sim);
   std::string calib;
   top.read("calibration_file", calib);
   top.finish();

@@ -6,6 +6,23 @@
 
 namespace cdpr {
 
+namespace {
+double signed_area2(const std::array<Eigen::Vector2d, kCables>& a);
+
+// The anchor polygon must be convex so "inside with a margin" is a set of half-planes.
+void check_anchor_polygon(YamlMap& m, const std::array<Eigen::Vector2d, kCables>& a) {
+  if (std::abs(signed_area2(a)) < 1.0) m.fail("anchors_mm", "the four anchors enclose no area");
+  double sign = 0;
+  for (int i = 0; i < kCables; ++i) {
+    const Eigen::Vector2d e1 = a[(i + 1) % kCables] - a[i];
+    const Eigen::Vector2d e2 = a[(i + 2) % kCables] - a[(i + 1) % kCables];
+    const double c = e1.x() * e2.y() - e1.y() * e2.x();
+    if (sign == 0) sign = c;
+    if (c * sign <= 0) m.fail("anchors_mm", "anchors must be listed around a convex polygon");
+  }
+}
+}  // namespace
+
 void parse_robot_section(YamlMap& m, RobotConfig& out, bool main_file) {
   const Range coord{-1e5, 1e5};
   if (main_file) {
@@ -13,6 +30,7 @@ void parse_robot_section(YamlMap& m, RobotConfig& out, bool main_file) {
   } else {
     m.read("anchors_mm", out.anchors_mm, coord);
   }
+  if (m.has("anchors_mm")) check_anchor_polygon(m, out.anchors_mm);
   m.read("platform_offsets_mm", out.platform_offsets_mm, Range{-1000, 1000});
   m.read("pulley_radius_mm", out.pulley_radius_mm, Range{0, 500});
   m.read("pulley_inlet_deg", out.pulley_inlet_deg, Range{-360, 360});
@@ -64,20 +82,6 @@ double signed_area2(const std::array<Eigen::Vector2d, kCables>& a) {
 
 void finalize_robot_config(RobotConfig& robot, DrivesConfig& drives, const std::string& file) {
   const auto& a = robot.anchors_mm;
-  if (std::abs(signed_area2(a)) < 1.0) {
-    throw ConfigError(file + ":1: robot.anchors_mm: the four anchors enclose no area");
-  }
-  // The anchor polygon must be convex so "inside with a margin" is a set of half-planes.
-  double sign = 0;
-  for (int i = 0; i < kCables; ++i) {
-    const Eigen::Vector2d e1 = a[(i + 1) % kCables] - a[i];
-    const Eigen::Vector2d e2 = a[(i + 2) % kCables] - a[(i + 1) % kCables];
-    const double c = e1.x() * e2.y() - e1.y() * e2.x();
-    if (sign == 0) sign = c;
-    if (c * sign <= 0) {
-      throw ConfigError(file + ":1: robot.anchors_mm: anchors must be listed around a convex polygon");
-    }
-  }
   if (!robot.home_mm) {
     // DESIGN.md: x = half the spacing of the upper pulley centres, y = half the frame height.
     const double x = 0.5 * (a[0].x() + a[1].x());
@@ -87,6 +91,16 @@ void finalize_robot_config(RobotConfig& robot, DrivesConfig& drives, const std::
       ymax = std::max(ymax, p.y());
     }
     robot.home_mm = Eigen::Vector2d(x, 0.5 * (ymin + ymax));
+  }
+  // Home must lie strictly inside the anchor polygon, or no cable geometry exists there.
+  const double orient = signed_area2(a) > 0 ? 1.0 : -1.0;
+  for (int i = 0; i < kCables; ++i) {
+    const Eigen::Vector2d e = a[(i + 1) % kCables] - a[i];
+    const Eigen::Vector2d q = *robot.home_mm - a[i];
+    if (orient * (e.x() * q.y() - e.y() * q.x()) <= 0) {
+      throw ConfigError(file + ": robot.home_mm: home (" + std::to_string(robot.home_mm->x()) + ", " +
+                        std::to_string(robot.home_mm->y()) + ") mm lies outside the anchor polygon");
+    }
   }
   if (!drives.effective_diameter_mm) {
     const double d = drives.drum_diameter_mm + drives.cable_diameter_mm;

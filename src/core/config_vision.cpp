@@ -30,6 +30,26 @@ void parse_vision_section(YamlMap& m, VisionConfig& out) {
     if (list.empty()) m.fail("fixed_landmarks", "at least one fixed landmark is needed");
     out.fixed_landmarks = std::move(list);
   }
+  m.read("min_landmark_px", out.min_landmark_px, Range{4, 2000});
+  m.read("max_landmark_px", out.max_landmark_px, Range{4, 4000});
+  if (out.max_landmark_px < out.min_landmark_px) {
+    m.fail("max_landmark_px", "must be at least min_landmark_px");
+  }
+  m.read("square_tolerance", out.square_tolerance, Range{0.01, 1.0});
+  m.read("erode_iterations", out.erode_iterations, Range{0, 5});
+  m.read("edge_window_px", out.edge_window_px, Range{2, 20});
+  m.read("tracking", out.tracking);
+  m.read("tracking_margin_px", out.tracking_margin_px, Range{4, 500});
+  for (std::size_t i = 0; i < out.fixed_landmarks.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (out.fixed_landmarks[i].name == out.fixed_landmarks[j].name) {
+        m.fail("fixed_landmarks", "duplicate landmark name '" + out.fixed_landmarks[i].name + "'");
+      }
+    }
+    if (out.fixed_landmarks[i].name == "effector") {
+      m.fail("fixed_landmarks", "the name 'effector' is reserved for the effector landmark");
+    }
+  }
   m.finish();
 }
 

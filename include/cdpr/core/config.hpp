@@ -5,6 +5,10 @@
 
 #include <string>
 
+#include "cdpr/core/config_motion.hpp"
+#include "cdpr/core/config_board.hpp"
+#include "cdpr/core/config_sim.hpp"
+#include "cdpr/core/config_calibration.hpp"
 #include "cdpr/core/config_robot.hpp"
 #include "cdpr/core/config_vision.hpp"
 #include "cdpr/core/yaml_reader.hpp"
@@ -18,6 +22,11 @@ struct Config {
   DrivesConfig drives;
   VisionConfig vision;
   CameraConfig camera;
+  CalibrationConfig calibration;
+  MotionConfig motion;
+  BoardConfig board;
+  ControlConfig control;
+  SimConfig sim;
 };
 
 /// Loads and validates a config file (and the calibration file it points to).

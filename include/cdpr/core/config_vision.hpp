@@ -26,6 +26,19 @@ struct VisionConfig {
   double effector_plane_offset_mm = 0.0;
   std::vector<FixedLandmarkConfig> fixed_landmarks{
       {"pulley_ul", 80.0, Eigen::Vector2d(0, 0)}, {"pulley_ur", 80.0, Eigen::Vector2d(940, 0)}};
+  /// Side length limits of a landmark in the image, full-resolution px.
+  double min_landmark_px = 20.0;
+  double max_landmark_px = 400.0;
+  /// A blob is a square when its longest / shortest side is at most 1 + square_tolerance.
+  double square_tolerance = 0.2;
+  /// Erosion (3x3 iterations) of the binarised image in mode `scale` (the starting method).
+  int erode_iterations = 1;
+  /// Half width of the sub-pixel edge profile across each side, px (covers blur + chroma).
+  double edge_window_px = 5.0;
+  /// Track landmarks in windows around their last positions; full frame when one is lost.
+  bool tracking = true;
+  /// Margin added around a landmark's last bounding box to form its search window, px.
+  double tracking_margin_px = 40.0;
 };
 
 struct CameraConfig {

@@ -1,0 +1,89 @@
+# cdpr-servo configuration: every key, with its unit and default.
+# Validated strictly: an unknown key, a wrong type, a value out of range or a missing required
+# key is an error naming this file, the line and the key path (exit status 2).
+# World frame (DESIGN.md): millimetres, origin at the centre of the upper-left pulley landmark,
+# +x toward the upper-right pulley, +y down, +z away from the camera.
+
+robot:
+  # Cable exit points (pulley centres when pulley_radius_mm > 0), mm. Required.
+  # Listed around the frame: upper-left, upper-right, lower-right, lower-left; cable i drives axis i.
+  anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
+  # Cable attachment points relative to the effector point, mm. All zero = point-to-point model.
+  platform_offsets_mm: [[0, 0], [0, 0], [0, 0], [0, 0]]
+  # Pulley radius, mm, [0, 500]. 0 = point-to-point model; > 0: cable leaves the pulley tangentially.
+  pulley_radius_mm: 0
+  # Pulley model only: direction (deg, world frame, +y down) from each pulley toward where its
+  # cable comes from. Default: horizontally outward, [180, 0, 0, 180].
+  pulley_inlet_deg: [180, 0, 0, 180]
+  # Home pose, mm. Default: x = half the upper pulley spacing, y = half the frame height.
+  home_mm: [470, 450]
+  # Poses closer than this to the anchor polygon's edges are refused, mm, default 60.
+  workspace_margin_mm: 60
+  # Cable length limits, mm, defaults 100 and 2000.
+  cable_min_mm: 100
+  cable_max_mm: 2000
+  # External force on the platform, N (platform weight for a vertical robot: +y is down).
+  external_force_N: [0, 9.81]
+  # Cable tension limits, N, defaults 5 and 300.
+  tension_min_N: 5
+  tension_max_N: 300
+
+drives:
+  full_steps_per_rev: 200        # steps per motor revolution, default 200 (1.8 deg NEMA 23)
+  microsteps: 16                 # driver microstepping, [1, 256], default 16
+  gear_ratio: 10                 # motor turns per drum turn, default 10
+  drum_diameter_mm: 63.5         # bare drum, mm
+  cable_diameter_mm: 6.0         # mm
+  # Winding diameter per drum, mm; default drum + cable. A calibrated parameter.
+  effective_diameter_mm: [69.5, 69.5, 69.5, 69.5]
+  # Cable lengths at motor position 0, mm; null = the lengths at home (board powered up at home).
+  length_at_zero_steps_mm: null
+  # +1: positive steps pay cable out; -1: positive steps wind cable in.
+  direction: [1, 1, 1, 1]
+
+vision:
+  excess_red_threshold: 38       # binarisation threshold on 0.701R - 0.587G - 0.114B, [1, 255]
+  measurement: auto              # scale | similarity | homography | pose | auto
+  effector: {size_mm: 111}       # side of the effector's red square, mm
+  effector_plane_offset_mm: 0    # z of the effector landmark plane, mm; negative = toward the camera
+  fixed_landmarks:               # red squares fixed to the frame, centres in the world frame
+    - {name: pulley_ul, size_mm: 80, center_mm: [0, 0]}
+    - {name: pulley_ur, size_mm: 80, center_mm: [940, 0]}
+
+camera:
+  # OpenCV YAML (camera_matrix, distortion_coefficients), relative to this file; "" = none.
+  intrinsics_file: ""
+
+motion:
+  # Trajectory limits (cdpr board run, the control loop). World frame, mm and s.
+  max_speed_mm_s: 100            # Cartesian speed limit along the path, mm/s, default 100
+  max_accel_mm_s2: 500           # Cartesian acceleration limit (tangential + centripetal), mm/s^2, default 500
+  max_cable_speed_mm_s: 150      # speed limit of every cable, mm/s, default 150
+  # The Cartesian path executed between two segment ends (straight in cable space, targets on
+  # the step grid) stays this close to the intended path, mm, default 0.05.
+  deviation_tolerance_mm: 0.05
+  max_segment_time_s: 0.05       # longest planned duration of one G1 segment, s, default 0.05
+  # Largest velocity-vector jump at a polyline corner, mm/s, default 2 (0 = stop at every corner).
+  corner_speed_jump_mm_s: 2
+  corner_stop_angle_deg: 45      # corners turning by this much or more always stop, deg, default 45
+  feasibility_step_mm: 1         # spacing of the workspace/tension checks along a path, mm, default 1
+
+calibration:
+  # Geometry calibration (cdpr calibrate geometry / plan) and the gates a result must pass.
+  mode: auto                     # auto | camera | steps_only; auto = camera when any sample has x_mm, y_mm
+  camera_sigma_mm: 0.5           # 1-sigma of a camera position per axis, mm, when the CSV has no sigma columns
+  cable_sigma_mm: 0.05           # 1-sigma of a cable length from the steps (slack, stretch), mm
+  robust_loss_scale: 3.0         # Cauchy loss scale, in sigmas of the normalised residuals, [0.1, 1000]
+  outlier_threshold_sigma: 5.0   # samples with a normalised residual above this are rejected (listed by row)
+  fit_pulley_radius: false       # also estimate robot.pulley_radius_mm (needs pulley_radius_mm > 0)
+  max_iterations: 200            # Levenberg-Marquardt iterations per solve stage
+  min_samples: 20                # gate: samples kept after rejection
+  min_spread_fraction: 0.5       # gate: kept poses span this fraction of the workspace width and height, [0, 1]
+  max_rms_mm: 0.5                # gate: RMS of the kept residuals (cable and camera), mm
+  max_residual_mm: 2.0           # gate: largest kept residual, mm (>= max_rms_mm)
+  max_rejected_fraction: 0.25    # gate: at most this fraction of the samples rejected, [0, 1]
+  plan_grid_mm: 20               # candidate grid spacing of `cdpr calibrate plan`, mm
+
+# Optional calibration result (cdpr calibrate geometry --out); its robot/drives values override
+# the ones above. Relative to this file; "" = none.
+calibration_file: ""

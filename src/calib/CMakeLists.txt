@@ -1,0 +1,4 @@
+find_package(Ceres REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+cdpr_layer(calib)
+target_link_libraries(cdpr_calib PUBLIC cdpr_vision cdpr_robot PRIVATE Ceres::ceres ${OpenCV_LIBS})

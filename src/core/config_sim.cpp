@@ -1,0 +1,38 @@
+#include "cdpr/core/config_sim.hpp"
+
+#include "cdpr/core/yaml_reader.hpp"
+
+namespace cdpr {
+
+void parse_sim_section(YamlMap& m, SimConfig& out) {
+  int seed = static_cast<int>(out.seed);
+  if (m.read("seed", seed, Range{0, 2147483647})) out.seed = static_cast<std::uint64_t>(seed);
+  if (auto b = m.map("board")) {
+    b->read("classic", out.board.classic);
+    b->read("rx_buffer_bytes", out.board.rx_buffer_bytes, Range{0, 65536});
+    if (out.board.rx_buffer_bytes != 0 && out.board.rx_buffer_bytes < 64) {
+      b->fail("rx_buffer_bytes", "must be 0 (default) or at least 64");
+    }
+    b->read("planner_blocks", out.board.planner_blocks, Range{0, 1024});
+    if (out.board.planner_blocks == 1) b->fail("planner_blocks", "must be 0 (default) or at least 2");
+    b->read("preload_settings", out.board.preload_settings);
+    b->read("garbage_line_rate", out.board.garbage_line_rate, Range{0, 1});
+    b->finish();
+  }
+  if (auto g = m.map("true_geometry")) {
+    g->read("anchor_offsets_mm", out.true_geometry.anchor_offsets_mm, Range{-100, 100});
+    if (g->read("effective_diameter_mm", out.true_geometry.effective_diameter_mm, Range{0, 2000})) {
+      const auto& d = out.true_geometry.effective_diameter_mm;
+      const bool all_zero = d[0] == 0 && d[1] == 0 && d[2] == 0 && d[3] == 0;
+      for (double v : d) {
+        if (!all_zero && v < 1) g->fail("effective_diameter_mm", "all 0 (nominal) or each at least 1 mm");
+      }
+    }
+    g->read("zero_length_error_mm", out.true_geometry.zero_length_error_mm, Range{-100, 100});
+    g->read("cable_stiffness_N_per_mm", out.true_geometry.cable_stiffness_N_per_mm, Range{1, 1e7});
+    g->finish();
+  }
+  m.finish();
+}
+
+}  // namespace cdpr

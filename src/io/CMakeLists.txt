@@ -1,0 +1,11 @@
+# Hardware and bus I/O: serial/grbl link, V4L2 camera, frame files, MJPEG decode, LCM.
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+cdpr_layer(io)
+target_link_libraries(cdpr_io PUBLIC cdpr_control cdpr_vision PkgConfig::LCM
+  PRIVATE PkgConfig::TURBOJPEG PkgConfig::LIBV4L2 ${OpenCV_LIBS})
+if(TARGET cdpr_lcm_types)
+  target_link_libraries(cdpr_io PUBLIC cdpr_lcm_types)
+endif()
