@@ -1,0 +1,79 @@
+// The outer visual loop during paths: corrects the commanded path with the camera's
+// measurements, compensating for the measurement's age.
+//
+// The robot's error with respect to its model is slowly varying (geometry, drum diameters,
+// slack), so it is estimated as a bias b = measured - commanded at the frame's capture time,
+// and the command becomes planned - b, low-pass filtered by `path_gain` per frame. The pose
+// that was commanded when the frame was captured is looked up in a short history (the frame is
+// tens of milliseconds old when it arrives; using the current command instead would feed the
+// path's own motion back as error). Measurements far from the expected pose are ignored;
+// no measurement for lost_timeout_s is `lost`; the correction is clamped to max_correction_mm
+// and `saturated` tells the caller to fault rather than chase a bad model.
+//
+// Control thread only; fixed-size storage, no allocation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "cdpr/core/config_servo.hpp"
+
+namespace cdpr {
+
+enum class ServoVerdict { applied, outlier, too_old, no_history };
+
+struct ServoStats {
+  std::uint64_t applied = 0;
+  std::uint64_t outliers = 0;
+  std::uint64_t too_old = 0;
+  double last_error_mm = 0;  ///< |planned - measured| at the last applied frame's time
+  double last_age_s = 0;     ///< now - capture time of the last frame
+};
+
+class VisualServo {
+ public:
+  static constexpr int kHistory = 512;
+
+  explicit VisualServo(const ServoConfig& cfg) : cfg_(cfg) {}
+
+  /// Forgets the history and the correction (a new path, or after a fault).
+  void reset(double now_s);
+  /// Keeps the correction, forgets the history (hold: the bias stays valid).
+  void clear_history();
+
+  /// Records what was planned at time t_s (monotonic seconds, the capture clock) and the pose
+  /// actually commanded then (planned + correction at that time). Call once per control tick.
+  void record(double t_s, const Eigen::Vector2d& planned_mm, const Eigen::Vector2d& commanded_mm);
+
+  /// Feeds a measurement of the effector taken at capture time `frame_time_s`.
+  ServoVerdict on_measurement(double frame_time_s, const Eigen::Vector2d& measured_mm, double now_s);
+
+  /// The pose to command now for a planned pose.
+  Eigen::Vector2d command_for(const Eigen::Vector2d& planned_mm) const { return planned_mm + correction_mm_; }
+  const Eigen::Vector2d& correction_mm() const { return correction_mm_; }
+  bool saturated() const { return saturated_; }
+  /// No usable measurement for longer than lost_timeout_s.
+  bool lost(double now_s) const { return now_s - last_good_s_ > cfg_.lost_timeout_s; }
+  const ServoStats& stats() const { return stats_; }
+
+ private:
+  struct Entry {
+    double t_s;
+    Eigen::Vector2d planned_mm;
+    Eigen::Vector2d commanded_mm;
+  };
+  bool lookup(double t_s, Entry& out) const;
+
+  ServoConfig cfg_;
+  std::array<Entry, kHistory> history_{};
+  int head_ = 0;   ///< next slot to write
+  int count_ = 0;
+  Eigen::Vector2d correction_mm_ = Eigen::Vector2d::Zero();
+  bool saturated_ = false;
+  double last_good_s_ = 0;
+  ServoStats stats_;
+};
+
+}  // namespace cdpr

@@ -1,0 +1,29 @@
+// The `servo:` config section: camera-in-the-loop homing and the visual correction of paths
+// (control/homing.hpp, control/visual_servo.hpp). Millimetres and seconds; start-up only.
+#pragma once
+
+namespace cdpr {
+
+class YamlMap;
+
+struct ServoConfig {
+  /// Homing ends when the camera-measured error is at most this, mm (the paper reached 0.22 mm).
+  double homing_tolerance_mm = 0.1;
+  /// Homing gives up (a result, not a crash) after this many measure-and-correct iterations.
+  int homing_max_iterations = 8;
+  /// Frames averaged per homing/calibration measurement.
+  int frames_per_measurement = 5;
+  /// Fraction of the measured path error corrected per camera frame during a path, (0, 1].
+  double path_gain = 0.3;
+  /// A measurement further than this from where the effector should be is ignored (a
+  /// mis-detection, not a robot error), mm.
+  double outlier_gate_mm = 10.0;
+  /// The correction never exceeds this, mm (a bad model must fault, not be chased).
+  double max_correction_mm = 25.0;
+  /// Landmarks lost for longer than this while moving is a fault, s.
+  double lost_timeout_s = 1.0;
+};
+
+void parse_servo_section(YamlMap& m, ServoConfig& out);
+
+}  // namespace cdpr
