@@ -13,6 +13,7 @@ void VisualServo::reset(double now_s) {
 void VisualServo::clear_history() {
   head_ = 0;
   count_ = 0;
+  previous_valid_ = false;
 }
 
 void VisualServo::record(double t_s, const Eigen::Vector2d& planned_mm, const Eigen::Vector2d& commanded_mm) {
@@ -65,7 +66,10 @@ ServoVerdict VisualServo::on_measurement(double frame_time_s, const Eigen::Vecto
   // -bias = commanded_then - measured (whatever correction was active then).
   const Eigen::Vector2d ideal = then.commanded_mm - measured_mm;
   const Eigen::Vector2d innovation = ideal - correction_mm_;
-  if (innovation.norm() > cfg_.outlier_gate_mm) {
+  const bool consistent = previous_valid_ && (ideal - previous_ideal_mm_).norm() <= cfg_.outlier_gate_mm;
+  previous_ideal_mm_ = ideal;
+  previous_valid_ = true;
+  if (innovation.norm() > cfg_.outlier_gate_mm && !consistent) {
     ++stats_.outliers;
     return ServoVerdict::outlier;
   }

@@ -13,6 +13,8 @@ void parse_servo_section(YamlMap& m, ServoConfig& out) {
   m.read("outlier_gate_mm", out.outlier_gate_mm, Range{0.01, 1000});
   m.read("max_correction_mm", out.max_correction_mm, Range{0.0, 1000});
   m.read("lost_timeout_s", out.lost_timeout_s, Range{0.01, 3600});
+  m.read("settle_s", out.settle_s, Range{0.0, 60});
+  m.read("calibration_poses", out.calibration_poses, Range{4, 1000});
   m.finish();
 }
 

@@ -6,7 +6,9 @@
 // and the command becomes planned - b, low-pass filtered by `path_gain` per frame. The pose
 // that was commanded when the frame was captured is looked up in a short history (the frame is
 // tens of milliseconds old when it arrives; using the current command instead would feed the
-// path's own motion back as error). Measurements far from the expected pose are ignored;
+// path's own motion back as error). A measurement is ignored when it disagrees both with the
+// current correction and with the previous frame by more than outlier_gate_mm (a mis-detection
+// jumps for one frame; a real, larger model error is consistent frame to frame and is accepted);
 // no measurement for lost_timeout_s is `lost`; the correction is clamped to max_correction_mm
 // and `saturated` tells the caller to fault rather than chase a bad model.
 //
@@ -53,6 +55,8 @@ class VisualServo {
   /// The pose to command now for a planned pose.
   Eigen::Vector2d command_for(const Eigen::Vector2d& planned_mm) const { return planned_mm + correction_mm_; }
   const Eigen::Vector2d& correction_mm() const { return correction_mm_; }
+  /// Starts from a known correction (e.g. the one homing found at rest).
+  void set_correction(const Eigen::Vector2d& c) { correction_mm_ = c; }
   bool saturated() const { return saturated_; }
   /// No usable measurement for longer than lost_timeout_s.
   bool lost(double now_s) const { return now_s - last_good_s_ > cfg_.lost_timeout_s; }
@@ -71,6 +75,8 @@ class VisualServo {
   int head_ = 0;   ///< next slot to write
   int count_ = 0;
   Eigen::Vector2d correction_mm_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d previous_ideal_mm_ = Eigen::Vector2d::Zero();
+  bool previous_valid_ = false;
   bool saturated_ = false;
   double last_good_s_ = 0;
   ServoStats stats_;

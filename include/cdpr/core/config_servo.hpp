@@ -22,6 +22,10 @@ struct ServoConfig {
   double max_correction_mm = 25.0;
   /// Landmarks lost for longer than this while moving is a fault, s.
   double lost_timeout_s = 1.0;
+  /// Wait after a move ends before frames count for a measurement (cable vibration), s.
+  double settle_s = 0.3;
+  /// Poses visited by the `calibrate` command (calib/pose_planner.hpp).
+  int calibration_poses = 30;
 };
 
 void parse_servo_section(YamlMap& m, ServoConfig& out);

@@ -1,0 +1,170 @@
+// The daemon's control-thread brain: the mode state machine (idle, calibrating, homing, moving,
+// holding, fault) over the motion loop, the camera-in-the-loop homing, the visual correction of
+// paths and the calibration sequence. Pure logic behind the MotionLink seam: the daemon and the
+// tests feed it commands, the latest camera measurement and the time.
+//
+// Commands are validated when submitted (wrong mode, outside the workspace, malformed: refused
+// with a reason, nothing moves); a motion command plans its whole path first, so an infeasible
+// path is refused as a whole. Homing and calibration wait for the robot to settle after every
+// move and average servo.frames_per_measurement frames captured after that.
+//
+// Threads: every method on the control thread. tick() does not allocate while streaming or
+// measuring; submit() plans (allocates) and the geometry solve runs on a worker thread.
+#pragma once
+
+#include <cstdint>
+#include <future>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cdpr/calib/geometry_calibration.hpp"
+#include "cdpr/control/homing.hpp"
+#include "cdpr/control/motion_link.hpp"
+#include "cdpr/control/motion_loop.hpp"
+#include "cdpr/control/trajectory.hpp"
+#include "cdpr/control/visual_servo.hpp"
+#include "cdpr/core/config.hpp"
+#include "cdpr/robot/robot_model.hpp"
+
+namespace cdpr {
+
+enum class Mode { idle, calibrating, homing, moving, holding, fault };
+const char* to_string(Mode m);
+
+enum class CommandKind { home, go_to, line, circle, square, path, stop, estop, clear, calibrate };
+const char* to_string(CommandKind k);
+
+struct ControllerCommand {
+  std::int64_t id = 0;
+  CommandKind kind = CommandKind::stop;
+  std::vector<double> args;  ///< goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | calibrate [N]
+  std::string text;          ///< path: the polyline CSV file
+};
+
+/// Builds a command from its name and arguments (as `cdpr ctl` and CDPR_COMMAND carry them);
+/// a malformed one (unknown name, wrong argument count, non-finite numbers) is an Error.
+Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, std::span<const double> args,
+                                        std::string_view text);
+
+struct CommandAck {
+  std::int64_t id = 0;
+  bool accepted = false;
+  std::string reason;  ///< why refused (empty when accepted)
+};
+
+/// The latest camera measurement of the effector (from the vision thread's triple buffer).
+struct EffectorMeasurement {
+  std::uint64_t generation = 0;  ///< increases with every processed frame
+  double frame_time_s = 0;       ///< capture time, same monotonic clock as tick()'s now_s
+  bool found = false;
+  Eigen::Vector2d pose_mm = Eigen::Vector2d::Zero();
+  Eigen::Vector2d sigma_mm = Eigen::Vector2d::Zero();
+};
+
+/// One homing run, like the starting paper's table: error after each measurement.
+struct HomingReport {
+  int iterations = 0;
+  std::array<double, Homing::kMaxIterations> error_mm{};
+};
+
+struct ControllerStatus {
+  Mode mode = Mode::idle;
+  bool homed = false;                 ///< homing succeeded since start-up / the last reset
+  std::int64_t active_id = 0;         ///< command being executed (0: none)
+  std::int64_t finished_id = 0;       ///< last command that ended
+  bool finished_ok = false;
+  std::string finished_reason;        ///< why the last command failed (assigned when it ends)
+  std::string fault_reason;           ///< while in fault
+  Eigen::Vector2d planned_mm = Eigen::Vector2d::Zero();    ///< where the plan says the effector is
+  Eigen::Vector2d commanded_mm = Eigen::Vector2d::Zero();  ///< planned + correction (model frame)
+  Eigen::Vector2d correction_mm = Eigen::Vector2d::Zero();
+  bool measured_valid = false;
+  Eigen::Vector2d measured_mm = Eigen::Vector2d::Zero();
+  Eigen::Vector2d measured_sigma_mm = Eigen::Vector2d::Zero();
+  double measurement_age_s = 0;       ///< now - capture time of the latest measurement used
+  std::uint64_t measurement_generation = 0;
+  MotorSteps commanded_steps{};
+  HomingReport homing;
+  int calibration_pose = 0;           ///< poses measured so far in a calibration
+  int calibration_poses = 0;
+  double calibration_change_mm = 0;   ///< largest anchor change of the last calibration
+  std::uint64_t calibration_generation = 0;  ///< increases when a calibration is applied
+};
+
+class Controller {
+ public:
+  /// `calibration_out` is where an applied calibration is written (atomically); empty: keep it
+  /// in memory only. `samples_out` likewise for the recorded samples CSV.
+  Controller(const Config& cfg, RobotModel model, MotionLink& link, std::string calibration_out = "",
+             std::string samples_out = "");
+  ~Controller();
+  Controller(const Controller&) = delete;
+  Controller& operator=(const Controller&) = delete;
+
+  CommandAck submit(const ControllerCommand& cmd, double now_s);
+  void tick(double now_s, const EffectorMeasurement& latest);
+
+  const ControllerStatus& status() const { return status_; }
+  const RobotModel& model() const { return model_; }
+  /// The last geometry calibration run (applied or not).
+  const std::optional<calib::GeometryCalibration>& last_calibration() const { return last_calibration_; }
+  const MotionLoop& motion() const { return loop_; }
+
+ private:
+  enum class Phase { none, streaming, settling, measuring, solving };
+
+  Result<void> start_move(const Path& path, double now_s);
+  void stream_tick(double now_s);
+  void finish(bool ok, std::string reason);
+  void enter_fault(std::string reason);
+  void begin_measurement(double now_s);
+  bool collect_measurement(const EffectorMeasurement& m, double now_s, Eigen::Vector2d& mean, double& sigma);
+  void after_move(double now_s);
+  void after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
+  void refresh_corrections();
+  void sync_pose_from_board();
+  Result<void> check_can_move() const;
+
+  Config cfg_;
+  RobotModel model_;
+  MotionLink& link_;
+  MotionLoop loop_;
+  VisualServo servo_;
+  std::string calibration_out_;
+  std::string samples_out_;
+  ControllerStatus status_;
+  Phase phase_ = Phase::none;
+
+  // Current move.
+  std::optional<Trajectory> trajectory_;
+  std::vector<CableSegment> segments_;       ///< corrected copy streamed to the board
+  std::vector<Eigen::Vector2d> applied_correction_;
+  bool servo_during_move_ = false;
+  double move_start_s_ = 0;
+  std::array<double, 4> start_axis_mm_{};
+
+  // Measuring after a move.
+  double settle_until_s_ = 0;
+  double measure_deadline_s_ = 0;
+  std::uint64_t last_generation_ = 0;
+  Eigen::Vector2d measure_sum_ = Eigen::Vector2d::Zero();
+  double sigma_sum_ = 0;
+  int measure_count_ = 0;
+
+  // Homing and calibration jobs.
+  std::optional<Homing> homing_;
+  std::vector<Eigen::Vector2d> calibration_poses_;
+  void use_model(RobotModel m);
+  std::vector<calib::CalibrationSample> samples_;
+  std::future<Result<calib::GeometryCalibration>> solve_;
+  std::optional<calib::GeometryCalibration> last_calibration_;
+  bool pose_synced_ = false;
+};
+
+}  // namespace cdpr

@@ -1,0 +1,485 @@
+#include "cdpr/control/controller.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "cdpr/calib/calibration_file.hpp"
+#include "cdpr/calib/pose_planner.hpp"
+#include "cdpr/calib/samples.hpp"
+#include "cdpr/robot/workspace.hpp"
+
+namespace cdpr {
+
+Controller::Controller(const Config& cfg, RobotModel model, MotionLink& link, std::string calibration_out,
+                       std::string samples_out)
+    : cfg_(cfg),
+      model_(std::move(model)),
+      link_(link),
+      loop_(link, cfg.control),
+      servo_(cfg.servo),
+      calibration_out_(std::move(calibration_out)),
+      samples_out_(std::move(samples_out)) {
+  status_.commanded_mm = model_.home_mm();
+  status_.planned_mm = status_.commanded_mm;
+  status_.commanded_steps = model_.steps_for_pose(status_.commanded_mm);
+}
+
+Controller::~Controller() {
+  if (solve_.valid()) solve_.wait();
+}
+
+Result<void> Controller::check_can_move() const {
+  switch (status_.mode) {
+    case Mode::idle:
+    case Mode::holding:
+      return {};
+    case Mode::fault:
+      return fail("in fault (" + status_.fault_reason + "): send clear first");
+    default:
+      return fail(std::string("busy: ") + to_string(status_.mode) + "; send stop first");
+  }
+}
+
+CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
+  CommandAck ack{cmd.id, false, {}};
+  auto refuse = [&](std::string why) {
+    ack.reason = std::move(why);
+    return ack;
+  };
+  switch (cmd.kind) {
+    case CommandKind::stop:
+      if (phase_ == Phase::streaming) loop_.request_stop();
+      if (status_.mode == Mode::homing || status_.mode == Mode::calibrating || status_.mode == Mode::moving) {
+        if (phase_ != Phase::streaming) {
+          status_.mode = Mode::holding;
+          finish(false, "stopped");
+        }
+      }
+      ack.accepted = true;
+      return ack;
+    case CommandKind::estop:
+      loop_.request_emergency_stop();
+      enter_fault("emergency stop");
+      ack.accepted = true;
+      return ack;
+    case CommandKind::clear:
+      if (status_.mode != Mode::fault) return refuse("nothing to clear: not in fault");
+      loop_.request_clear_fault();
+      loop_.tick(now_s);
+      if (link_.snapshot().fault != LinkFault::none || loop_.state() == MotionLoopState::fault) {
+        return refuse("fault not cleared: " + (loop_.error().empty() ? link_.snapshot().fault_reason : loop_.error()));
+      }
+      status_.mode = Mode::idle;
+      status_.fault_reason.clear();
+      status_.homed = false;  // a reset may have lost the position: home again
+      pose_synced_ = false;
+      ack.accepted = true;
+      return ack;
+    default:
+      break;
+  }
+
+  if (auto ok = check_can_move(); !ok) return refuse(ok.error().message);
+  const bool will_servo = cmd.kind != CommandKind::home && cmd.kind != CommandKind::calibrate &&
+                          status_.measured_valid && status_.measurement_age_s < cfg_.servo.lost_timeout_s;
+  // Paths are planned where the effector is: with the visual correction that is the planned pose
+  // (the correction maps it to what the board is told); without it, the commanded pose.
+  const Eigen::Vector2d from = will_servo ? status_.planned_mm : status_.commanded_mm;
+  Result<Path> path = fail("no path");
+  switch (cmd.kind) {
+    case CommandKind::home:
+      path = make_line(from, model_.home_mm());
+      break;
+    case CommandKind::go_to:
+      path = make_line(from, Eigen::Vector2d(cmd.args[0], cmd.args[1]));
+      break;
+    case CommandKind::line:
+      path = with_approach(from, make_line(Eigen::Vector2d(cmd.args[0], cmd.args[1]), Eigen::Vector2d(cmd.args[2], cmd.args[3])));
+      break;
+    case CommandKind::circle:
+      path = make_circle(Eigen::Vector2d(cmd.args[0], cmd.args[1]), cmd.args[2]);
+      if (path) path = with_approach(from, *path);
+      break;
+    case CommandKind::square:
+      path = make_square(Eigen::Vector2d(cmd.args[0], cmd.args[1]), cmd.args[2]);
+      if (path) path = with_approach(from, *path);
+      break;
+    case CommandKind::path: {
+      auto points = read_polyline_csv(cmd.text);
+      if (!points) return refuse(points.error().message);
+      path = make_polyline(*points);
+      if (path) path = with_approach(from, *path);
+      break;
+    }
+    case CommandKind::calibrate: {
+      const int count = cmd.args.empty() ? cfg_.servo.calibration_poses : static_cast<int>(cmd.args[0]);
+      auto poses = calib::plan_calibration_poses(model_, cfg_.calibration, count, false);
+      if (!poses) return refuse("cannot plan calibration poses: " + poses.error().message);
+      calibration_poses_ = std::move(*poses);
+      samples_.clear();
+      path = make_line(from, calibration_poses_.front());
+      break;
+    }
+    default:
+      return refuse("unsupported command");
+  }
+  if (!path) return refuse(path.error().message);
+
+  const Mode mode = cmd.kind == CommandKind::home        ? Mode::homing
+                    : cmd.kind == CommandKind::calibrate ? Mode::calibrating
+                                                         : Mode::moving;
+  // The visual correction runs during paths when the camera is delivering; homing and
+  // calibration measure at rest instead (calibration must record the uncorrected steps).
+  servo_during_move_ = will_servo;
+  // The job's state is set before the first move starts: a zero-length move ends at once.
+  const Mode previous = status_.mode;
+  status_.mode = mode;
+  status_.active_id = cmd.id;
+  status_.finished_reason.clear();
+  if (mode == Mode::homing) {
+    homing_.emplace(cfg_.servo, model_.home_mm(), model_.home_mm());
+    status_.homing = HomingReport{};
+  } else {
+    homing_.reset();
+  }
+  status_.calibration_pose = 0;
+  status_.calibration_poses = mode == Mode::calibrating ? static_cast<int>(calibration_poses_.size()) : 0;
+  if (auto r = start_move(*path, now_s); !r) {
+    status_.mode = previous;
+    status_.active_id = 0;
+    homing_.reset();
+    return refuse(r.error().message);
+  }
+  ack.accepted = true;
+  return ack;
+}
+
+Result<void> Controller::start_move(const Path& path, double now_s) {
+  auto traj = Trajectory::plan(model_, cfg_.motion, path);
+  if (!traj) return fail(traj.error().message);
+  trajectory_.emplace(std::move(*traj));
+  segments_ = trajectory_->segments();
+  applied_correction_.assign(segments_.size(), Eigen::Vector2d::Zero());
+  start_axis_mm_ = link_.snapshot().reported_axis_mm;
+  if (servo_during_move_) {
+    const Eigen::Vector2d keep = servo_.correction_mm();
+    servo_.reset(now_s);
+    servo_.set_correction(keep);
+  } else {
+    // Moving without the camera in the loop: the board is told the planned poses themselves,
+    // so no correction is in effect afterwards either.
+    servo_.set_correction(Eigen::Vector2d::Zero());
+    status_.correction_mm.setZero();
+  }
+  refresh_corrections();
+  if (segments_.empty()) {  // already there
+    phase_ = Phase::none;
+    after_move(now_s);
+    return {};
+  }
+  if (auto r = loop_.start(segments_); !r) return r;
+  move_start_s_ = now_s;
+  phase_ = Phase::streaming;
+  return {};
+}
+
+void Controller::refresh_corrections() {
+  if (!trajectory_) return;
+  const auto& planned = trajectory_->segments();
+  const std::size_t first = loop_.state() == MotionLoopState::streaming ? loop_.track().segments_queued : 0;
+  const std::size_t look = static_cast<std::size_t>(std::max(cfg_.control.max_queued_lines, 1)) + 2;
+  const std::size_t last = std::min(segments_.size(), first + look);
+  const Eigen::Vector2d corr = servo_during_move_ ? servo_.correction_mm() : Eigen::Vector2d::Zero();
+  for (std::size_t i = first; i < last; ++i) {
+    CableSegment s = planned[i];
+    const Eigen::Vector2d pose = s.end_pose_mm + corr;
+    // A correction must never take a target out of the workspace: keep the plan's pose then.
+    const bool use = corr.squaredNorm() > 0 && check_pose_geometry(model_, pose).ok;
+    if (use) {
+      s.steps = model_.steps_for_pose(pose);
+      s.lengths_mm = model_.lengths_for_steps(s.steps);
+      for (int k = 0; k < kCables; ++k) {
+        s.axis_mm[static_cast<std::size_t>(k)] = static_cast<double>(s.steps[static_cast<std::size_t>(k)]) / model_.steps_per_mm(k);
+      }
+    }
+    const std::array<double, 4>& prev = i == 0 ? start_axis_mm_ : segments_[i - 1].axis_mm;
+    double d2 = 0;
+    for (std::size_t k = 0; k < 4; ++k) d2 += (s.axis_mm[k] - prev[k]) * (s.axis_mm[k] - prev[k]);
+    if (d2 > 0 && s.duration_s > 0) s.feed_mm_min = std::sqrt(d2) / s.duration_s * 60.0;
+    segments_[i] = s;
+    applied_correction_[i] = use ? corr : Eigen::Vector2d::Zero();
+  }
+}
+
+void Controller::sync_pose_from_board() {
+  const LinkSnapshot& snap = link_.snapshot();
+  if (pose_synced_ || !snap.position_valid || phase_ != Phase::none) return;
+  MotorSteps steps{};
+  for (int k = 0; k < kCables; ++k) {
+    steps[static_cast<std::size_t>(k)] = std::llround(snap.reported_axis_mm[static_cast<std::size_t>(k)] * model_.steps_per_mm(k));
+  }
+  const ForwardResult f = model_.forward(model_.lengths_for_steps(steps), status_.commanded_mm);
+  if (f.converged) {
+    status_.commanded_mm = f.pose_mm;
+    status_.planned_mm = f.pose_mm;
+    status_.commanded_steps = steps;
+  }
+  pose_synced_ = true;
+}
+
+void Controller::tick(double now_s, const EffectorMeasurement& m) {
+  const bool fresh = m.generation != status_.measurement_generation;
+  if (fresh) {
+    status_.measurement_generation = m.generation;
+    if (m.found) {
+      status_.measured_valid = true;
+      status_.measured_mm = m.pose_mm;
+      status_.measured_sigma_mm = m.sigma_mm;
+    }
+  }
+  if (status_.measured_valid) status_.measurement_age_s = now_s - m.frame_time_s;
+
+  if (phase_ == Phase::streaming) {
+    stream_tick(now_s);
+    if (fresh && m.found && servo_during_move_) servo_.on_measurement(m.frame_time_s, m.pose_mm, now_s);
+  } else {
+    loop_.tick(now_s);  // keeps the link serviced (status polling, replies)
+  }
+  if (status_.mode != Mode::fault && link_.snapshot().fault != LinkFault::none) {
+    enter_fault(link_.snapshot().fault_reason);
+    return;
+  }
+  sync_pose_from_board();
+
+  switch (phase_) {
+    case Phase::settling:
+    case Phase::measuring: {
+      Eigen::Vector2d mean;
+      double sigma = 0;
+      if (collect_measurement(m, now_s, mean, sigma)) {
+        after_measurement(mean, sigma, true, now_s);
+      } else if (now_s > measure_deadline_s_) {
+        after_measurement(Eigen::Vector2d::Zero(), 0, false, now_s);
+      }
+      break;
+    }
+    case Phase::solving:
+      if (solve_.valid() && solve_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+        auto result = solve_.get();
+        phase_ = Phase::none;
+        status_.mode = Mode::holding;
+        if (!result) {
+          finish(false, "calibration failed: " + result.error().message);
+          break;
+        }
+        last_calibration_ = *result;
+        if (!samples_out_.empty()) (void)calib::write_file_atomically(samples_out_, calib::format_samples_csv(samples_));
+        auto estimate = RobotModel::create(result->robot, result->drives);
+        if (!estimate) {
+          finish(false, "calibration not applied: " + estimate.error().message);
+          break;
+        }
+        double change = 0;
+        for (int i = 0; i < kCables; ++i) {
+          const auto k = static_cast<std::size_t>(i);
+          change = std::max(change, (estimate->robot().anchors_mm[k] - model_.robot().anchors_mm[k]).norm());
+        }
+        status_.calibration_change_mm = change;
+        if (!result->usable) {
+          std::string why = "calibration not applied:";
+          for (const auto& r : result->reasons) why += " " + r + ";";
+          finish(false, why);
+          break;
+        }
+        if (!calibration_out_.empty()) {
+          auto text = calib::format_calibration_yaml(*result);
+          if (!text) {
+            finish(false, "calibration not applied: " + text.error().message);
+            break;
+          }
+          if (auto w = calib::write_file_atomically(calibration_out_, *text); !w) {
+            finish(false, "calibration not applied: " + w.error().message);
+            break;
+          }
+        }
+        use_model(std::move(*estimate));
+        status_.homed = false;
+        ++status_.calibration_generation;
+        finish(true, "");
+      }
+      break;
+    default:
+      break;
+  }
+}
+
+void Controller::stream_tick(double now_s) {
+  if (servo_during_move_ && servo_.lost(now_s)) {
+    loop_.request_stop();
+    loop_.tick(now_s);
+    enter_fault("landmarks lost for more than " + std::to_string(cfg_.servo.lost_timeout_s) + " s while moving");
+    return;
+  }
+  if (servo_during_move_ && servo_.saturated()) {
+    loop_.request_stop();
+    loop_.tick(now_s);
+    enter_fault("visual correction exceeds servo.max_correction_mm: the model is far off, calibrate");
+    return;
+  }
+  refresh_corrections();
+  loop_.tick(now_s);
+  const double elapsed = loop_.track().elapsed_s;
+  const TrajectorySample smp = trajectory_->sample(elapsed);
+  const std::size_t idx = std::min(trajectory_->segment_index_at(elapsed), segments_.size() - 1);
+  status_.planned_mm = smp.pose_mm;
+  status_.commanded_mm = smp.pose_mm + applied_correction_[idx];
+  status_.commanded_steps = segments_[idx].steps;
+  status_.correction_mm = servo_during_move_ ? servo_.correction_mm() : status_.correction_mm;
+  if (servo_during_move_) servo_.record(now_s, status_.planned_mm, status_.commanded_mm);
+
+  switch (loop_.state()) {
+    case MotionLoopState::done:
+      phase_ = Phase::none;
+      status_.planned_mm = trajectory_->path().end_mm();
+      status_.commanded_mm = status_.planned_mm + applied_correction_.back();
+      status_.commanded_steps = segments_.back().steps;
+      after_move(now_s);
+      break;
+    case MotionLoopState::stopped:
+      phase_ = Phase::none;
+      pose_synced_ = false;  // re-read where the board stopped
+      status_.mode = Mode::holding;
+      finish(false, "stopped");
+      break;
+    case MotionLoopState::fault:
+      enter_fault(loop_.error().empty() ? "motion fault" : loop_.error());
+      break;
+    default:
+      break;
+  }
+}
+
+void Controller::after_move(double now_s) {
+  switch (status_.mode) {
+    case Mode::homing:
+    case Mode::calibrating:
+      begin_measurement(now_s);
+      break;
+    default:
+      status_.mode = Mode::holding;
+      finish(true, "");
+      break;
+  }
+}
+
+void Controller::begin_measurement(double now_s) {
+  phase_ = Phase::settling;
+  settle_until_s_ = now_s + cfg_.servo.settle_s;
+  measure_deadline_s_ = settle_until_s_ + cfg_.servo.lost_timeout_s + 0.2 * cfg_.servo.frames_per_measurement;
+  measure_sum_.setZero();
+  sigma_sum_ = 0;
+  measure_count_ = 0;
+  last_generation_ = status_.measurement_generation;
+}
+
+bool Controller::collect_measurement(const EffectorMeasurement& m, double now_s, Eigen::Vector2d& mean, double& sigma) {
+  if (phase_ == Phase::settling && now_s >= settle_until_s_) phase_ = Phase::measuring;
+  if (phase_ != Phase::measuring || m.generation == last_generation_) return false;
+  last_generation_ = m.generation;
+  if (!m.found || m.frame_time_s < settle_until_s_) return false;  // only frames taken at rest
+  measure_sum_ += m.pose_mm;
+  sigma_sum_ += 0.5 * (m.sigma_mm.x() + m.sigma_mm.y());
+  ++measure_count_;
+  if (measure_count_ < cfg_.servo.frames_per_measurement) return false;
+  mean = measure_sum_ / measure_count_;
+  sigma = sigma_sum_ / measure_count_ / std::sqrt(static_cast<double>(measure_count_));
+  return true;
+}
+
+void Controller::after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
+  phase_ = Phase::none;
+  if (status_.mode == Mode::homing) {
+    if (!found) {
+      enter_fault("homing: the camera did not see the effector");
+      return;
+    }
+    const HomingState hs = homing_->update(mean, sigma);
+    status_.homing.iterations = homing_->iterations();
+    for (int i = 0; i < homing_->iterations(); ++i) {
+      status_.homing.error_mm[static_cast<std::size_t>(i)] = homing_->iteration(i).error_mm;
+    }
+    if (hs == HomingState::done) {
+      status_.homed = true;
+      // At rest the robot sits on home when commanded homing's last pose: that offset is the
+      // model error here, and the best first guess of the path correction.
+      status_.correction_mm = status_.commanded_mm - model_.home_mm();
+      status_.planned_mm = model_.home_mm();
+      servo_.set_correction(status_.correction_mm);
+      status_.mode = Mode::holding;
+      finish(true, "");
+    } else if (hs == HomingState::failed) {
+      status_.mode = Mode::holding;
+      finish(false, "homing failed: " + std::string(homing_->failure()));
+    } else {
+      servo_during_move_ = false;
+      if (auto r = start_move(make_line(status_.commanded_mm, homing_->command_mm()), now_s); !r) {
+        status_.mode = Mode::holding;
+        finish(false, "homing: " + r.error().message);
+      }
+    }
+    return;
+  }
+  if (status_.mode == Mode::calibrating) {
+    calib::CalibrationSample s;
+    s.steps = status_.commanded_steps;
+    if (found) {
+      s.camera_mm = mean;
+      s.camera_sigma_mm = Eigen::Vector2d::Constant(std::max(sigma, 1e-3));
+    }
+    samples_.push_back(s);
+    status_.calibration_pose = static_cast<int>(samples_.size());
+    if (samples_.size() < calibration_poses_.size()) {
+      servo_during_move_ = false;
+      if (auto r = start_move(make_line(status_.commanded_mm, calibration_poses_[samples_.size()]), now_s); !r) {
+        status_.mode = Mode::holding;
+        finish(false, "calibration: " + r.error().message);
+      }
+      return;
+    }
+    // Solve off the control thread: Ceres takes tens of milliseconds.
+    phase_ = Phase::solving;
+    solve_ = std::async(std::launch::async, [robot = model_.robot(), drives = model_.drives(), cal = cfg_.calibration,
+                                             samples = samples_] {
+      return calib::calibrate_geometry(robot, drives, cal, samples);
+    });
+  }
+}
+
+void Controller::use_model(RobotModel m) {
+  model_ = std::move(m);
+  // The motors have not moved: re-express where they are in the new model.
+  const ForwardResult f = model_.forward(model_.lengths_for_steps(status_.commanded_steps), status_.commanded_mm);
+  if (f.converged) status_.commanded_mm = f.pose_mm;
+  status_.planned_mm = status_.commanded_mm;
+  status_.correction_mm.setZero();
+  servo_.set_correction(Eigen::Vector2d::Zero());
+}
+
+void Controller::finish(bool ok, std::string reason) {
+  status_.finished_id = status_.active_id;
+  status_.finished_ok = ok;
+  status_.finished_reason = std::move(reason);
+  status_.active_id = 0;
+}
+
+void Controller::enter_fault(std::string reason) {
+  if (status_.mode == Mode::fault) return;
+  status_.mode = Mode::fault;
+  status_.fault_reason = reason;
+  phase_ = Phase::none;
+  homing_.reset();
+  if (status_.active_id != 0) finish(false, std::move(reason));
+}
+
+}  // namespace cdpr

@@ -1,0 +1,80 @@
+#include <cmath>
+
+#include "cdpr/control/controller.hpp"
+
+namespace cdpr {
+
+const char* to_string(Mode m) {
+  switch (m) {
+    case Mode::idle: return "idle";
+    case Mode::calibrating: return "calibrating";
+    case Mode::homing: return "homing";
+    case Mode::moving: return "moving";
+    case Mode::holding: return "holding";
+    case Mode::fault: return "fault";
+  }
+  return "?";
+}
+
+namespace {
+struct CommandSpec {
+  const char* name;
+  CommandKind kind;
+  int min_args;
+  int max_args;
+  bool needs_text;
+  const char* usage;
+};
+constexpr CommandSpec kCommands[] = {
+    {"home", CommandKind::home, 0, 0, false, "home"},
+    {"goto", CommandKind::go_to, 2, 2, false, "goto X Y"},
+    {"line", CommandKind::line, 4, 4, false, "line X1 Y1 X2 Y2"},
+    {"circle", CommandKind::circle, 3, 3, false, "circle CX CY RADIUS"},
+    {"square", CommandKind::square, 3, 3, false, "square CX CY SIDE"},
+    {"path", CommandKind::path, 0, 0, true, "path FILE.csv"},
+    {"stop", CommandKind::stop, 0, 0, false, "stop"},
+    {"estop", CommandKind::estop, 0, 0, false, "estop"},
+    {"clear", CommandKind::clear, 0, 0, false, "clear"},
+    {"calibrate", CommandKind::calibrate, 0, 1, false, "calibrate [POSES]"},
+};
+}  // namespace
+
+const char* to_string(CommandKind k) {
+  for (const auto& c : kCommands) {
+    if (c.kind == k) return c.name;
+  }
+  return "?";
+}
+
+Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, std::span<const double> args,
+                                        std::string_view text) {
+  for (const auto& spec : kCommands) {
+    if (name != spec.name) continue;
+    const int n = static_cast<int>(args.size());
+    if (n < spec.min_args || n > spec.max_args) {
+      return fail("malformed command: " + std::string(name) + " takes " +
+                  (spec.min_args == spec.max_args ? std::to_string(spec.min_args)
+                                                  : std::to_string(spec.min_args) + " to " + std::to_string(spec.max_args)) +
+                  " numbers, got " + std::to_string(n) + " (usage: " + spec.usage + ")");
+    }
+    for (double a : args) {
+      if (!std::isfinite(a)) return fail("malformed command: " + std::string(name) + ": arguments must be finite numbers");
+    }
+    if (spec.needs_text && text.empty()) {
+      return fail("malformed command: " + std::string(name) + " needs a file (usage: " + spec.usage + ")");
+    }
+    if (spec.kind == CommandKind::calibrate && n == 1 && (args[0] < 4 || args[0] != std::floor(args[0]))) {
+      return fail("malformed command: calibrate POSES must be a whole number of at least 4");
+    }
+    ControllerCommand c;
+    c.id = id;
+    c.kind = spec.kind;
+    c.args.assign(args.begin(), args.end());
+    c.text = std::string(text);
+    return c;
+  }
+  return fail("malformed command: unknown command '" + std::string(name) +
+              "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate)");
+}
+
+}  // namespace cdpr

@@ -1,0 +1,350 @@
+// The controller's modes against a simulated plant: a board double that executes moves, a robot
+// whose true geometry differs from the model, and a camera with noise and latency.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <random>
+#include <thread>
+
+#include "cdpr/control/controller.hpp"
+#include "cdpr/core/config.hpp"
+
+namespace cdpr {
+namespace {
+
+// Executes queued lines in (simulated) real time at their feed rates, axes moving linearly:
+// enough for mode logic; the real streaming is tested against the simulated grbl board.
+class BoardDouble : public MotionLink {
+ public:
+  explicit BoardDouble(const double* now_s) : now_s_(now_s) {}
+  void poll() override {
+    ++snap_.stats.status_reports;
+    const double now = *now_s_;
+    while (!queue_.empty()) {
+      Line& l = queue_.front();
+      if (l.wait) {
+        queue_.pop_front();
+        continue;
+      }
+      if (l.start_s < 0) {
+        l.start_s = std::max(now - 0.002, line_free_s_);
+        l.from = snap_.reported_axis_mm;
+        double d2 = 0;
+        for (std::size_t k = 0; k < 4; ++k) d2 += (l.axis[k] - l.from[k]) * (l.axis[k] - l.from[k]);
+        l.duration_s = std::sqrt(d2) / l.feed * 60.0;
+      }
+      const double f = l.duration_s > 0 ? std::min(1.0, (now - l.start_s) / l.duration_s) : 1.0;
+      for (std::size_t k = 0; k < 4; ++k) snap_.reported_axis_mm[k] = l.from[k] + f * (l.axis[k] - l.from[k]);
+      if (f < 1.0) break;
+      line_free_s_ = l.start_s + l.duration_s;
+      queue_.pop_front();
+      ++snap_.stats.acks_ok;
+    }
+    snap_.state = snap_.fault != LinkFault::none ? LinkState::fault : queue_.empty() ? LinkState::idle : LinkState::running;
+    snap_.lines_pending = queue_.size();
+  }
+  Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) override {
+    if (snap_.fault != LinkFault::none) return fail("link fault");
+    if (!(feed_mm_min > 0)) return fail("bad feed");
+    queue_.push_back({axis_mm, false, feed_mm_min});
+    snap_.lines_pending = queue_.size();
+    ++moves;
+    return {};
+  }
+  Result<void> queue_wait_idle() override {
+    queue_.push_back({{}, true, 0});
+    return {};
+  }
+  std::size_t queue_space() const override { return 64 - queue_.size(); }
+  bool drained() const override { return queue_.empty(); }
+  void feed_hold() override {}
+  void resume() override {}
+  void stop() override { queue_.clear(); }
+  void emergency_stop() override {
+    queue_.clear();
+    snap_.fault = LinkFault::emergency_stop;
+    snap_.fault_reason = "emergency stop";
+  }
+  Result<void> clear_fault() override {
+    snap_.fault = LinkFault::none;
+    snap_.fault_reason.clear();
+    return {};
+  }
+  const LinkSnapshot& snapshot() const override { return snap_; }
+  void raise(LinkFault f, std::string why) {
+    snap_.fault = f;
+    snap_.fault_reason = std::move(why);
+  }
+
+  int moves = 0;
+  LinkSnapshot snap_ = [] {
+    LinkSnapshot s;
+    s.state = LinkState::idle;
+    s.position_valid = true;
+    return s;
+  }();
+
+ private:
+  struct Line {
+    std::array<double, 4> axis;
+    bool wait;
+    double feed;
+    double start_s = -1;
+    double duration_s = 0;
+    std::array<double, 4> from{};
+  };
+  const double* now_s_;
+  double line_free_s_ = 0;
+  std::deque<Line> queue_;
+};
+
+struct Rig {
+  Config cfg;
+  RobotModel nominal;
+  RobotModel truth;
+  double now = 0;
+  BoardDouble board{&now};
+  std::unique_ptr<Controller> ctl;
+  std::mt19937 rng{11};
+  std::normal_distribution<double> noise{0.0, 0.03};
+  std::uint64_t gen = 0;
+  double next_frame = 0;
+  EffectorMeasurement m;
+  bool camera = true;
+  std::deque<EffectorMeasurement> in_flight;
+
+  static Config make_config() {
+    Config c = load_config(CDPR_SOURCE_DIR "/config/default.yaml");
+    c.servo.settle_s = 0.1;
+    c.servo.frames_per_measurement = 3;
+    c.calibration.min_samples = 10;
+    // A short look-ahead keeps the visual correction's delay small (a correction applies to the
+    // lines not yet queued).
+    c.control.max_queued_lines = 2;
+    return c;
+  }
+  // geometry_error: anchors and drums off (calibration's job); otherwise only an offset in the
+  // zero lengths (powered up 4 mm away from home) and 0.3 % drums, which the camera corrects.
+  explicit Rig(bool geometry_error = true)
+      : cfg(make_config()), nominal(*RobotModel::create(cfg.robot, cfg.drives)),
+        truth(geometry_error ? make_truth(cfg, nominal) : make_offset_truth(cfg, nominal)) {
+    ctl = std::make_unique<Controller>(cfg, nominal, board, testing::TempDir() + "/controller_cal.yaml",
+                                       testing::TempDir() + "/controller_samples.csv");
+  }
+  static RobotModel make_offset_truth(const Config& c, const RobotModel& nominal) {
+    Config t = c;
+    for (auto& d : *t.drives.effective_diameter_mm) d *= 1.003;
+    const CableLengths l0 = nominal.lengths_mm(nominal.home_mm() + Eigen::Vector2d(3, -2.5));
+    t.drives.length_at_zero_steps_mm = std::array<double, 4>{l0[0], l0[1], l0[2], l0[3]};
+    return *RobotModel::create(t.robot, t.drives);
+  }
+  // Anchors off by a common shift and a few tenths of a millimetre each, drums by a few tenths
+  // of a percent: the nominal model's commands stay nearly consistent for the true robot (large
+  // per-cable errors make cables slack, which no geometry explains; see the README).
+  static RobotModel make_truth(const Config& c, const RobotModel& nominal) {
+    Config t = c;
+    const double scale[4] = {1.0005, 0.9997, 1.0003, 0.9996};
+    for (auto& a : t.robot.anchors_mm) a += Eigen::Vector2d(3, -2);
+    for (int i = 0; i < 4; ++i) (*t.drives.effective_diameter_mm)[static_cast<std::size_t>(i)] *= scale[i];
+    t.robot.anchors_mm[1] += Eigen::Vector2d(0.2, -0.1);
+    t.robot.anchors_mm[2] += Eigen::Vector2d(-0.15, 0.25);
+    t.robot.anchors_mm[3] += Eigen::Vector2d(0.1, 0.15);
+    t.drives.length_at_zero_steps_mm = std::array<double, 4>{};
+    for (int i = 0; i < 4; ++i) {
+      (*t.drives.length_at_zero_steps_mm)[static_cast<std::size_t>(i)] = nominal.length_at_zero_steps_mm()[i];
+    }
+    return *RobotModel::create(t.robot, t.drives);
+  }
+  Eigen::Vector2d true_pose() const {
+    MotorSteps s{};
+    for (int k = 0; k < 4; ++k) {
+      s[static_cast<std::size_t>(k)] = std::llround(board.snap_.reported_axis_mm[static_cast<std::size_t>(k)] * nominal.steps_per_mm(k));
+    }
+    return truth.forward(truth.lengths_for_steps(s), Eigen::Vector2d(470, 450)).pose_mm;
+  }
+  void step() {
+    now += 0.002;
+    if (camera && now >= next_frame) {
+      next_frame += 1.0 / 30;
+      EffectorMeasurement f;
+      f.generation = ++gen;
+      f.frame_time_s = now;
+      f.found = true;
+      f.pose_mm = true_pose() + Eigen::Vector2d(noise(rng), noise(rng));
+      f.sigma_mm = Eigen::Vector2d(0.03, 0.03);
+      in_flight.push_back(f);
+    }
+    while (!in_flight.empty() && in_flight.front().frame_time_s + 0.05 <= now) {  // 50 ms latency
+      m = in_flight.front();
+      in_flight.pop_front();
+    }
+    ctl->tick(now, m);
+  }
+  bool run_until_finished(std::int64_t id, double max_sim_s = 120) {
+    const auto wall0 = std::chrono::steady_clock::now();
+    const double end = now + max_sim_s;
+    while (now < end && ctl->status().finished_id != id) {
+      step();
+      if (ctl->status().mode == Mode::calibrating && std::chrono::steady_clock::now() - wall0 > std::chrono::seconds(60)) break;
+    }
+    return ctl->status().finished_id == id;
+  }
+  CommandAck send(std::int64_t id, std::string_view name, std::vector<double> args = {}, std::string text = "") {
+    auto c = parse_command(id, name, args, text);
+    EXPECT_TRUE(c.has_value()) << (c ? "" : c.error().message);
+    return ctl->submit(*c, now);
+  }
+};
+
+TEST(Controller, HomingReachesHomeAndReportsIterations) {
+  Rig rig;
+  for (int i = 0; i < 50; ++i) rig.step();  // camera warms up
+  ASSERT_TRUE(rig.send(1, "home").accepted);
+  EXPECT_EQ(rig.ctl->status().mode, Mode::homing);
+  for (int i = 0; i < 3000 && getenv("DBG"); ++i) {
+    rig.step();
+    if (i % 100 == 0) std::printf("t=%.3f mode=%s loop=%s it=%d moves=%d gen=%lu cmd=%.3f,%.3f\n", rig.now, to_string(rig.ctl->status().mode), to_string(rig.ctl->motion().state()), rig.ctl->status().homing.iterations, rig.board.moves, (unsigned long)rig.ctl->status().measurement_generation, rig.ctl->status().commanded_mm.x(), rig.ctl->status().commanded_mm.y());
+  }
+  ASSERT_TRUE(rig.run_until_finished(1)) << to_string(rig.ctl->status().mode) << " " << rig.ctl->status().fault_reason
+                                          << " " << rig.ctl->status().finished_reason;
+  const ControllerStatus& s = rig.ctl->status();
+  EXPECT_TRUE(s.finished_ok) << s.finished_reason;
+  EXPECT_TRUE(s.homed);
+  EXPECT_EQ(s.mode, Mode::holding);
+  EXPECT_GE(s.homing.iterations, 2);  // the first measurement sees the model error
+  EXPECT_LE(s.homing.iterations, 5);
+  EXPECT_GT(s.homing.error_mm[0], 1.0);
+  EXPECT_LE(s.homing.error_mm[static_cast<std::size_t>(s.homing.iterations - 1)], rig.cfg.servo.homing_tolerance_mm);
+  EXPECT_LT((rig.true_pose() - rig.nominal.home_mm()).norm(), 0.15);
+}
+
+TEST(Controller, VisualCorrectionShrinksPathError) {
+  auto path_error = [](bool camera) {
+    Rig rig(false);
+    rig.camera = camera;
+    for (int i = 0; i < 50; ++i) rig.step();
+    EXPECT_TRUE(rig.send(10, "goto", {520, 450}).accepted);  // the circle's start
+    EXPECT_TRUE(rig.run_until_finished(10));
+    EXPECT_TRUE(rig.send(1, "circle", {470, 450, 50}).accepted);
+    double sq = 0;
+    int n = 0;
+    while (rig.ctl->status().finished_id != 1 && rig.now < 60) {
+      rig.step();
+      if (getenv("DBG") && int(rig.now * 500) % 50 == 0) {
+        const auto& st = rig.ctl->status();
+        const Eigen::Vector2d tp = rig.true_pose();
+        std::printf("t=%.2f mode=%s plan=%.2f,%.2f cmd=%.2f,%.2f true=%.2f,%.2f corr=%.2f,%.2f\n", rig.now, to_string(st.mode), st.planned_mm.x(), st.planned_mm.y(), st.commanded_mm.x(), st.commanded_mm.y(), tp.x(), tp.y(), st.correction_mm.x(), st.correction_mm.y());
+      }
+      if (rig.ctl->status().mode == Mode::moving) {
+        const Eigen::Vector2d p = rig.true_pose();
+        sq += std::pow(std::abs((p - Eigen::Vector2d(470, 450)).norm() - 50.0), 2);
+        ++n;
+      }
+    }
+    EXPECT_TRUE(rig.ctl->status().finished_ok) << rig.ctl->status().finished_reason;
+    if (getenv("DBG")) std::printf("corr %.3f %.3f age %.3f valid %d\n", rig.ctl->status().correction_mm.x(), rig.ctl->status().correction_mm.y(), rig.ctl->status().measurement_age_s, rig.ctl->status().measured_valid);
+    return std::sqrt(sq / std::max(n, 1));
+  };
+  const double open_loop = path_error(false);
+  const double closed = path_error(true);
+  EXPECT_GT(open_loop, 2.0);
+  EXPECT_LT(closed, open_loop / 2) << "open " << open_loop << " closed " << closed;
+}
+
+TEST(Controller, RefusesBadCommandsAndNothingMoves) {
+  Rig rig;
+  const CommandAck out = rig.send(1, "goto", {2000, 450});
+  EXPECT_FALSE(out.accepted);
+  EXPECT_FALSE(out.reason.empty());
+  EXPECT_FALSE(rig.send(2, "circle", {470, 450, 600}).accepted);
+  EXPECT_FALSE(rig.send(3, "path", {}, "/nonexistent/path.csv").accepted);
+  for (int i = 0; i < 100; ++i) rig.step();
+  EXPECT_EQ(rig.board.moves, 0);
+  EXPECT_EQ(rig.ctl->status().mode, Mode::idle);
+
+  EXPECT_FALSE(parse_command(4, "goto", std::vector<double>{1}, "").has_value());
+  EXPECT_FALSE(parse_command(5, "dance", {}, "").has_value());
+  EXPECT_FALSE(parse_command(6, "goto", std::vector<double>{std::nan(""), 1}, "").has_value());
+  EXPECT_FALSE(parse_command(7, "calibrate", std::vector<double>{2.5}, "").has_value());
+
+  ASSERT_TRUE(rig.send(8, "goto", {500, 500}).accepted);
+  const CommandAck busy = rig.send(9, "goto", {400, 400});
+  EXPECT_FALSE(busy.accepted);
+  EXPECT_NE(busy.reason.find("busy"), std::string::npos);
+}
+
+TEST(Controller, EmergencyStopLatchesUntilCleared) {
+  Rig rig;
+  ASSERT_TRUE(rig.send(1, "goto", {600, 500}).accepted);
+  rig.step();
+  ASSERT_TRUE(rig.send(2, "estop").accepted);
+  rig.step();
+  EXPECT_EQ(rig.ctl->status().mode, Mode::fault);
+  EXPECT_EQ(rig.ctl->status().finished_id, 1);
+  EXPECT_FALSE(rig.ctl->status().finished_ok);
+  EXPECT_FALSE(rig.send(3, "goto", {500, 500}).accepted);
+  ASSERT_TRUE(rig.send(4, "clear").accepted);
+  EXPECT_EQ(rig.ctl->status().mode, Mode::idle);
+  EXPECT_FALSE(rig.ctl->status().homed);
+  EXPECT_FALSE(rig.send(5, "clear").accepted);
+  EXPECT_TRUE(rig.send(6, "goto", {500, 500}).accepted);
+}
+
+TEST(Controller, LinkFaultAndLostCameraEndInFault) {
+  Rig rig;
+  for (int i = 0; i < 50; ++i) rig.step();
+  ASSERT_TRUE(rig.send(1, "goto", {700, 700}).accepted);
+  rig.step();
+  rig.board.raise(LinkFault::alarm, "ALARM:1 hard limit");
+  rig.step();
+  EXPECT_EQ(rig.ctl->status().mode, Mode::fault);
+  EXPECT_NE(rig.ctl->status().fault_reason.find("ALARM:1"), std::string::npos);
+
+  Rig lost;
+  for (int i = 0; i < 50; ++i) lost.step();
+  ASSERT_TRUE(lost.send(1, "circle", {470, 450, 50}).accepted);
+  lost.camera = false;
+  while (lost.ctl->status().mode == Mode::moving && lost.now < 30) lost.step();
+  EXPECT_EQ(lost.ctl->status().mode, Mode::fault);
+  EXPECT_NE(lost.ctl->status().fault_reason.find("landmarks lost"), std::string::npos);
+}
+
+TEST(Controller, CalibrationInTheLoopAppliesAModelThatHomesFaster) {
+  Rig rig;
+  for (int i = 0; i < 50; ++i) rig.step();
+  ASSERT_TRUE(rig.send(1, "home").accepted);
+  ASSERT_TRUE(rig.run_until_finished(1));
+  const int before = rig.ctl->status().homing.iterations;
+  ASSERT_TRUE(rig.send(2, "calibrate", {20}).accepted);
+  ASSERT_TRUE(rig.run_until_finished(2, 600));
+  ASSERT_TRUE(rig.ctl->status().finished_ok) << rig.ctl->status().finished_reason;
+  EXPECT_EQ(rig.ctl->status().calibration_generation, 1u);
+  ASSERT_TRUE(rig.ctl->last_calibration().has_value());
+  // What calibration is for: commanding a pose through the applied model puts the real robot
+  // there, far better than the nominal model does.
+  const RobotModel& m = rig.ctl->model();
+  double nominal_max = 0, calibrated_max = 0;
+  for (double x = 150; x <= 800; x += 130) {
+    for (double y = 150; y <= 760; y += 122) {
+      const Eigen::Vector2d p(x, y);
+      auto land = [&](const RobotModel& model) {
+        return (rig.truth.forward(rig.truth.lengths_for_steps(model.steps_for_pose(p)), p).pose_mm - p).norm();
+      };
+      nominal_max = std::max(nominal_max, land(rig.nominal));
+      calibrated_max = std::max(calibrated_max, land(m));
+    }
+  }
+  EXPECT_GT(nominal_max, 3.0);
+  EXPECT_LT(calibrated_max, 0.3);
+  ASSERT_TRUE(rig.send(3, "home").accepted);
+  ASSERT_TRUE(rig.run_until_finished(3));
+  EXPECT_TRUE(rig.ctl->status().finished_ok);
+  EXPECT_LE(rig.ctl->status().homing.iterations, 2);
+  EXPECT_LE(rig.ctl->status().homing.iterations, before);
+  EXPECT_LT((rig.true_pose() - rig.nominal.home_mm()).norm(), 0.15);
+}
+
+}  // namespace
+}  // namespace cdpr
