@@ -49,6 +49,14 @@ vision:
   fixed_landmarks:               # red squares fixed to the frame, centres in the world frame
     - {name: pulley_ul, size_mm: 80, center_mm: [0, 0]}
     - {name: pulley_ur, size_mm: 80, center_mm: [940, 0]}
+  min_landmark_px: 20            # smallest landmark side in the image, px, [4, 2000]
+  max_landmark_px: 400           # largest landmark side in the image, px, >= min_landmark_px
+  square_tolerance: 0.2          # a square's longest / shortest side is at most 1 + this, [0.01, 1]
+  erode_iterations: 1            # 3x3 erosions of the binarised image in mode scale (starting method), [0, 5]
+  edge_window_px: 2              # half width of the window centred on each edge whose area locates it, px, [1, 10]
+  refine_luma: true              # also locate the sides on full-resolution luma and merge (JPEG chroma is coarse)
+  tracking: true                 # search windows around the last positions; full frame when a landmark is lost
+  tracking_margin_px: 40         # margin around a landmark's last bounding box for its window, px, [4, 500]
 
 camera:
   # OpenCV YAML (camera_matrix, distortion_coefficients), relative to this file; "" = none.
@@ -83,6 +91,69 @@ calibration:
   max_residual_mm: 2.0           # gate: largest kept residual, mm (>= max_rms_mm)
   max_rejected_fraction: 0.25    # gate: at most this fraction of the samples rejected, [0, 1]
   plan_grid_mm: 20               # candidate grid spacing of `cdpr calibrate plan`, mm
+
+board:
+  # The grbl 1.1 motion board (grbl, grblHAL, FluidNC) on a serial port: cdpr board, the daemon.
+  port: /dev/ttyACM0             # serial device (a pty path works too; `cdpr board --port` overrides)
+  baud: 115200                   # 9600 ... 2000000, default 115200
+  status_poll_rate_hz: 10        # how often `?` is sent, Hz, [0.5, 200], default 10
+  # The board must answer within this time (a `?` is always pending), else: fault, s, default 2.
+  response_timeout_s: 2.0
+  # Usable RX bytes for character counting; 0 = from `$I` [OPT:] (size - 1), 127 if not reported.
+  rx_buffer_bytes: 0
+  unlock_on_startup: false       # send `$X` when the board starts in alarm, default false
+  axis_letters: XYZA             # board axis of cable 1..4, 4 distinct letters of XYZABCUVW
+  # Expected $110-$113 (max rate, mm/min) and $120-$123 (acceleration, mm/s^2) per cable axis;
+  # $100-$103 (steps/mm) come from drives:, $130-$133 from cable_max_mm - cable_min_mm.
+  max_rate_mm_min: [6000, 6000, 6000, 6000]
+  acceleration_mm_s2: [500, 500, 500, 500]
+
+control:
+  loop_rate_hz: 500              # motion control loop rate (absolute clock_nanosleep), Hz, [1, 10000]
+  max_queued_lines: 16           # G1 lines queued on the host ahead of the board's RX buffer, [1, 1024]
+  # Cap on lines sent but not yet acknowledged; 0 = as many as the RX buffer holds. A small cap
+  # keeps the latency from a command to the motion short.
+  max_lines_in_flight: 0
+
+sim:
+  # The simulator (cdpr sim controller, tests, sim mode).
+  seed: 1                        # seed of the simulator's random choices (line noise), [0, 2^31)
+  board:
+    classic: false               # true: "Grbl 1.1h" (128-byte RX, 15 blocks, no sticky error); false: grblHAL
+    rx_buffer_bytes: 0           # RX ring size reported in [OPT:] (usable = size - 1); 0 = 128 classic / 1024
+    planner_blocks: 0            # planner size; 0 = 15 classic / 35 grblHAL
+    preload_settings: true       # start with $100-$133 matching this config (false: factory 250 steps/mm)
+    garbage_line_rate: 0         # probability per reply line of an extra line of noise bytes, [0, 1]
+  true_geometry:
+    # The hidden true robot the simulator plays; the nominal robot:/drives: above are what the
+    # daemon believes. All zero = the nominal geometry.
+    anchor_offsets_mm: [[0, 0], [0, 0], [0, 0], [0, 0]]   # added to robot.anchors_mm, mm, [-100, 100]
+    effective_diameter_mm: [0, 0, 0, 0]                    # true winding diameters, mm; all 0 = nominal
+    zero_length_error_mm: [0, 0, 0, 0]                     # added to the lengths at motor position 0, mm
+    cable_stiffness_N_per_mm: 500                          # slack/stretch model, N/mm, default 500
+
+lcm:
+  # LCM provider URL. ttl=0 keeps the multicast traffic on this host. Overridden by a program's
+  # --lcm-url option, then by the LCM_DEFAULT_URL environment variable. Providers: udpm, memq, file, tcpq.
+  url: "udpm://239.255.76.67:7667?ttl=0"
+
+capture:
+  source: sim                    # where frames come from: sim | v4l2 | files
+  device: /dev/video0            # V4L2 device (source v4l2)
+  width_px: 1920                 # requested frame size, px, [16, 8192]; the driver may pick the nearest
+  height_px: 1080
+  fps: 30                        # requested frame rate (VIDIOC_S_PARM), Hz, [1, 1000]
+  pixel_formats: [mjpeg, yuyv]   # V4L2 formats in order of preference: mjpeg, yuyv
+  buffers: 6                     # pooled frames in flight between capture and vision, [3, 64]
+  files:
+    path: ""                     # source files: a directory (*.jpg, *.jpeg, *.png in name order) or one image, relative to this file
+    rate_hz: 30                  # replay rate, Hz, [0, 1000]; 0 = as fast as vision takes them
+    loop: true                   # start again after the last file
+  reopen:                        # a camera that fails or disappears is reopened with back-off:
+    initial_s: 0.5               # first delay, s
+    factor: 2                    # delay growth per failed attempt, [1, 100]
+    max_s: 10                    # largest delay, s
+  frame_timeout_s: 2             # a camera silent this long counts as failed, s
 
 # Optional calibration result (cdpr calibrate geometry --out); its robot/drives values override
 # the ones above. Relative to this file; "" = none.

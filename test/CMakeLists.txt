@@ -41,6 +41,13 @@ foreach(dir ${test_dirs})
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
+# The scene renderer's tests check it against OpenCV itself (cv::projectPoints, JPEG decoding).
+if(TARGET cdpr_sim_tests)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+  target_link_libraries(cdpr_sim_tests PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
+  target_include_directories(cdpr_sim_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+endif()
+
 # Every fuzz target's corpus (fuzz/corpus/<name without fuzz_>/) is replayed with GCC, so the
 # inputs fuzzing found keep being checked: one replay binary per target.
 file(GLOB fuzz_targets CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/fuzz/fuzz_*.cpp)

@@ -24,6 +24,13 @@ struct Context {
 void print_json(const nlohmann::json& j);
 
 void add_kinematics_command(CLI::App& app, Context& ctx);
+void add_detect_command(CLI::App& app, Context& ctx);
+/// The shared `cdpr sim` parent command (created by whichever sim command registers first).
+CLI::App& sim_subcommand(CLI::App& app);
+void add_sim_render_command(CLI::App& app, Context& ctx);
+void add_calibrate_command(CLI::App& app, Context& ctx);
+void add_board_command(CLI::App& app, Context& ctx);
+void add_sim_controller_command(CLI::App& app, Context& ctx);
 // Further commands register here (detect, calibrate, board, sim, ctl).
 
 }  // namespace cdpr::cli

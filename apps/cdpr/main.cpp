@@ -15,6 +15,11 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   Context ctx;
   add_kinematics_command(app, ctx);
+  add_detect_command(app, ctx);
+  add_calibrate_command(app, ctx);
+  add_sim_render_command(app, ctx);
+  add_board_command(app, ctx);
+  add_sim_controller_command(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -42,6 +42,9 @@ Config parse_root(const YAML::Node& root, const std::string& name, const std::st
   if (auto board = top.map("board")) parse_board_section(*board, cfg.board);
   if (auto control = top.map("control")) parse_control_section(*control, cfg.control);
   if (auto sim = top.map("sim")) parse_sim_section(*sim, cfg.sim);
+  if (auto servo = top.map("servo")) parse_servo_section(*servo, cfg.servo);
+  if (auto lcm = top.map("lcm")) parse_lcm_section(*lcm, cfg.lcm);
+  if (auto capture = top.map("capture")) parse_capture_section(*capture, cfg.capture, dir);
   std::string calib;
   top.read("calibration_file", calib);
   top.finish();

@@ -37,7 +37,8 @@ void parse_vision_section(YamlMap& m, VisionConfig& out) {
   }
   m.read("square_tolerance", out.square_tolerance, Range{0.01, 1.0});
   m.read("erode_iterations", out.erode_iterations, Range{0, 5});
-  m.read("edge_window_px", out.edge_window_px, Range{2, 20});
+  m.read("edge_window_px", out.edge_window_px, Range{1, 10});
+  m.read("refine_luma", out.refine_luma);
   m.read("tracking", out.tracking);
   m.read("tracking_margin_px", out.tracking_margin_px, Range{4, 500});
   for (std::size_t i = 0; i < out.fixed_landmarks.size(); ++i) {

@@ -2,3 +2,7 @@
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 cdpr_layer(runtime)
 target_link_libraries(cdpr_runtime PUBLIC cdpr_io PRIVATE PkgConfig::SYSTEMD)
+# The systemd unit (issue 6) and the lcm-spy launcher (installed under a name that does not
+# shadow Debian's broken /usr/bin/lcm-spy).
+install(FILES ${PROJECT_SOURCE_DIR}/config/cdpr-servod.service DESTINATION lib/systemd/system)
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/lcm-spy DESTINATION bin RENAME cdpr-lcm-spy)

@@ -57,7 +57,7 @@ TEST(KinematicsCli, ConfigErrorIsOneLineNamingFileLineAndKey) {
 }
 
 TEST(KinematicsCli, HelpOnEverySubcommand) {
-  for (const std::string& sub : {"", " kinematics", " kinematics ik", " kinematics fk"}) {
+  for (const std::string& sub : {std::string(), std::string(" kinematics"), std::string(" kinematics ik"), std::string(" kinematics fk")}) {
     const RunResult r = run(cdpr_exe() + sub + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub << r.out;

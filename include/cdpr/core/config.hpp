@@ -10,7 +10,9 @@
 #include "cdpr/core/config_sim.hpp"
 #include "cdpr/core/config_calibration.hpp"
 #include "cdpr/core/config_robot.hpp"
+#include "cdpr/core/config_servo.hpp"
 #include "cdpr/core/config_vision.hpp"
+#include "cdpr/core/config_daemon.hpp"
 #include "cdpr/core/yaml_reader.hpp"
 
 namespace cdpr {
@@ -27,6 +29,9 @@ struct Config {
   BoardConfig board;
   ControlConfig control;
   SimConfig sim;
+  ServoConfig servo;
+  LcmConfig lcm;
+  CaptureConfig capture;
 };
 
 /// Loads and validates a config file (and the calibration file it points to).

@@ -33,8 +33,12 @@ struct VisionConfig {
   double square_tolerance = 0.2;
   /// Erosion (3x3 iterations) of the binarised image in mode `scale` (the starting method).
   int erode_iterations = 1;
-  /// Half width of the sub-pixel edge profile across each side, px (covers blur + chroma).
-  double edge_window_px = 5.0;
+  /// Half width of the window, centred on each edge, whose area locates it, px (should cover
+  /// most of the blur; larger takes in more noise and texture).
+  double edge_window_px = 2.0;
+  /// After the excess-red edges, also locate every side on the full-resolution luma (either
+  /// sign of step) and merge both by their variances: JPEG 4:2:0 chroma alone is coarse.
+  bool refine_luma = true;
   /// Track landmarks in windows around their last positions; full frame when one is lost.
   bool tracking = true;
   /// Margin added around a landmark's last bounding box to form its search window, px.

@@ -1,0 +1,211 @@
+// `cdpr detect [--config FILE] [--overlay OUT.png] IMAGE...`: landmarks and the effector position
+// of image files as JSON Lines (DESIGN.md contract). JPEG files go through the camera's fast path
+// (native YCbCr planes); other formats through BGR. `--truth TRUTH.jsonl` evaluates a recorded
+// frame set instead and prints the accuracy table (Markdown).
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "command.hpp"
+#include "cdpr/core/config.hpp"
+#include "cdpr/vision/detector.hpp"
+#include "cdpr/vision/frame_eval.hpp"
+#include "cdpr/vision/jpeg_planes.hpp"
+
+namespace cdpr::cli {
+
+namespace {
+
+using namespace cdpr::vision;
+
+struct DetectArgs {
+  std::string config;
+  std::string overlay;
+  std::string truth;
+  std::vector<std::string> images;
+};
+
+nlohmann::json xy(Point2 p) { return nlohmann::json::array({p.x, p.y}); }
+
+nlohmann::json to_json(const std::string& image, const DetectionResult& r, double time_ms) {
+  nlohmann::json lms = nlohmann::json::array();
+  for (const auto& l : r.landmarks) {
+    nlohmann::json c = nlohmann::json::array();
+    for (const auto& p : l.corners_px) c.push_back(xy(p));
+    lms.push_back({{"name", std::string(l.name)},
+                   {"size_mm", l.size_mm},
+                   {"center_px", xy(l.center_px)},
+                   {"corners_px", c},
+                   {"measured_size_mm", l.measured_size_mm}});
+  }
+  nlohmann::json eff = nullptr;
+  if (r.has_effector) {
+    eff = {{"center_px", xy(r.effector.center_px)},
+           {"position_mm", xy(r.effector.position_mm)},
+           {"sigma_mm", xy(r.effector.sigma_mm)}};
+  }
+  return {{"image", image},
+          {"ok", r.ok},
+          {"error", r.ok ? nlohmann::json(nullptr) : nlohmann::json(r.error)},
+          {"landmarks", lms},
+          {"effector", eff},
+          {"mode", std::string(r.mode)},
+          {"time_ms", time_ms}};
+}
+
+// OUT.png for one image; OUT_<i>.png (index before the extension) for several.
+std::string overlay_path(const std::string& out, std::size_t i, std::size_t n) {
+  if (n == 1) return out;
+  const auto dot = out.find_last_of('.');
+  const auto slash = out.find_last_of('/');
+  const std::string idx = "_" + std::to_string(i);
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return out + idx;
+  return out.substr(0, dot) + idx + out.substr(dot);
+}
+
+void draw_overlay(cv::Mat& img, const DetectionResult& r) {
+  constexpr int kShift = 4;  // sub-pixel drawing, 1/16 px
+  auto P = [](Point2 p) { return cv::Point(static_cast<int>(std::lround(p.x * 16)), static_cast<int>(std::lround(p.y * 16))); };
+  const double fs = std::max(0.5, img.rows / 1400.0);
+  for (const auto& l : r.landmarks) {
+    const cv::Scalar col = l.fixed ? cv::Scalar(255, 255, 0) : cv::Scalar(0, 255, 255);
+    std::vector<cv::Point> poly;
+    for (const auto& c : l.corners_px) poly.push_back(P(c));
+    cv::polylines(img, poly, true, col, 1, cv::LINE_AA, kShift);
+    for (const auto& c : l.corners_px) cv::circle(img, P(c), 3 * 16, cv::Scalar(255, 0, 255), 1, cv::LINE_AA, kShift);
+    cv::drawMarker(img, cv::Point(static_cast<int>(l.center_px.x), static_cast<int>(l.center_px.y)), col, cv::MARKER_CROSS, 12, 1);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%s %.2f mm", std::string(l.name).c_str(), l.measured_size_mm);
+    const Point2 tl = l.corners_px[0];
+    cv::putText(img, buf, cv::Point(static_cast<int>(tl.x), static_cast<int>(tl.y) - 8), cv::FONT_HERSHEY_SIMPLEX, fs, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(img, buf, cv::Point(static_cast<int>(tl.x), static_cast<int>(tl.y) - 8), cv::FONT_HERSHEY_SIMPLEX, fs, col, 1, cv::LINE_AA);
+  }
+  char buf[192];
+  if (r.has_effector) {
+    std::snprintf(buf, sizeof buf, "effector (%.2f, %.2f) mm +- (%.2f, %.2f)  mode %s", r.effector.position_mm.x,
+                  r.effector.position_mm.y, r.effector.sigma_mm.x, r.effector.sigma_mm.y, std::string(r.mode).c_str());
+  } else {
+    std::snprintf(buf, sizeof buf, "no effector: %s", r.error.c_str());
+  }
+  const cv::Point at(20, img.rows - 20);  // bottom left: the upper pulleys sit at the top
+  cv::putText(img, buf, at, cv::FONT_HERSHEY_SIMPLEX, fs * 1.2, cv::Scalar(0, 0, 0), 4, cv::LINE_AA);
+  cv::putText(img, buf, at, cv::FONT_HERSHEY_SIMPLEX, fs * 1.2, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+}
+
+std::vector<std::uint8_t> read_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw UsageError(path + ": cannot open");
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+void run_detect(const DetectArgs& a, Context& ctx) {
+  if (!a.truth.empty()) {
+    auto stats = evaluate_frame_set(a.truth);
+    if (!stats) throw UsageError(stats.error().message);
+    std::fputs(markdown_table(*stats).c_str(), stdout);
+    ctx.exit_code = 0;
+    return;
+  }
+  if (a.images.empty()) throw UsageError("detect: give at least one IMAGE (or --truth TRUTH.jsonl)");
+  VisionConfig vcfg;
+  std::optional<CameraIntrinsics> cam;
+  if (!a.config.empty()) {
+    const Config cfg = load_config(a.config);
+    vcfg = cfg.vision;
+    if (!cfg.camera.intrinsics_file.empty()) {
+      auto c = load_camera_intrinsics(cfg.camera.intrinsics_file);
+      if (!c) throw UsageError(c.error().message);
+      cam = *c;
+    }
+  }
+  auto det = LandmarkDetector::create(vcfg, cam);
+  if (!det) throw UsageError((a.config.empty() ? std::string("config") : a.config) + ": " + det.error().message);
+  bool unreadable = false;
+  for (std::size_t i = 0; i < a.images.size(); ++i) {
+    const std::string& path = a.images[i];
+    det->reset_tracking();  // files are independent frames
+    std::string bad;
+    std::vector<std::uint8_t> bytes;
+    try {
+      bytes = read_file(path);
+    } catch (const UsageError& e) {
+      bad = e.what();
+    }
+    if (bad.empty() && bytes.empty()) bad = path + ": empty file";
+    std::optional<JpegPlanes> planes;
+    cv::Mat bgr;
+    if (bad.empty() && bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) {
+      auto p = decode_jpeg_planes(bytes);
+      if (!p) {
+        bad = path + ": " + p.error().message;
+      } else {
+        planes = std::move(*p);
+      }
+    }
+    if (bad.empty() && (!planes || !a.overlay.empty())) {
+      cv::Mat raw;
+      try {
+        raw = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+      } catch (const cv::Exception&) {
+      }
+      if (raw.empty()) {
+        bad = path + ": not a readable image";
+      } else if (raw.depth() != CV_8U) {
+        bad = path + ": expected 8-bit pixels";
+      } else if (raw.channels() == 4) {
+        cv::cvtColor(raw, bgr, cv::COLOR_BGRA2BGR);
+      } else if (raw.channels() == 3) {
+        bgr = raw;
+      } else {
+        bad = path + ": expected a colour image (3 channels), got " + std::to_string(raw.channels());
+      }
+    }
+    if (!bad.empty()) {
+      std::fprintf(stderr, "cdpr: %s\n", bad.c_str());
+      print_json({{"image", path}, {"ok", false}, {"error", bad}, {"landmarks", nlohmann::json::array()},
+                  {"effector", nullptr}, {"mode", std::string(det->mode())}, {"time_ms", 0}});
+      unreadable = true;
+      continue;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const DetectionResult& r =
+        planes ? det->detect(planes->view())
+               : det->detect_bgr(BgrView{bgr.data, bgr.cols, bgr.rows, static_cast<std::ptrdiff_t>(bgr.step), 3});
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    print_json(to_json(path, r, ms));
+    if (!a.overlay.empty()) {
+      cv::Mat out = bgr.clone();
+      draw_overlay(out, r);
+      const std::string op = overlay_path(a.overlay, i, a.images.size());
+      bool written = false;
+      try {
+        written = cv::imwrite(op, out);
+      } catch (const cv::Exception&) {
+      }
+      if (!written) throw UsageError(op + ": cannot write the overlay");
+    }
+  }
+  ctx.exit_code = unreadable ? 2 : 0;
+}
+
+}  // namespace
+
+void add_detect_command(CLI::App& app, Context& ctx) {
+  auto args = std::make_shared<DetectArgs>();
+  CLI::App* cmd = app.add_subcommand("detect", "Find the landmarks of image files and measure the effector (JSON Lines)");
+  cmd->add_option("--config", args->config, "config file (default: built-in defaults = config/default.yaml)");
+  cmd->add_option("--overlay", args->overlay,
+                  "write an overlay image (squares, corners, sizes, effector); with several images OUT_<i>.ext");
+  cmd->add_option("--truth", args->truth, "evaluate a recorded frame set (truth.jsonl) and print the accuracy table");
+  cmd->add_option("images", args->images, "image files (JPEG, PNG, ...)");
+  cmd->callback([args, &ctx] { run_detect(*args, ctx); });
+}
+
+}  // namespace cdpr::cli

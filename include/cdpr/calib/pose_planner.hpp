@@ -1,0 +1,35 @@
+// Where to move the robot for a geometry calibration: greedy D-optimal selection, from a grid
+// of feasible poses, of the N poses that maximise the determinant of the geometry information
+// (poses eliminated, as the solver does), predicted at the configured geometry. Millimetres.
+// Pure computation; any thread.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cdpr/core/config_calibration.hpp"
+#include "cdpr/core/result.hpp"
+#include "cdpr/robot/robot_model.hpp"
+
+namespace cdpr::calib {
+
+/// Information matrix of the geometry parameters (order of geometry_parameter_names(), steps-only
+/// mode without the four gauge entries) that samples at `poses_mm` would give, poses eliminated.
+Eigen::MatrixXd geometry_information(const RobotModel& model, const CalibrationConfig& cal,
+                                     const std::vector<Eigen::Vector2d>& poses_mm, bool steps_only);
+
+/// Predicted 1-sigma of every geometry parameter (same order); empty when singular.
+std::vector<double> predicted_sigmas(const RobotModel& model, const CalibrationConfig& cal,
+                                     const std::vector<Eigen::Vector2d>& poses_mm, bool steps_only);
+
+/// Feasible candidate poses: a grid of calibration.plan_grid_mm over the workspace, each
+/// passing check_pose_feasible().
+std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double grid_mm);
+
+/// `count` distinct poses chosen greedily for the largest log det of the information.
+Result<std::vector<Eigen::Vector2d>> plan_calibration_poses(const RobotModel& model, const CalibrationConfig& cal,
+                                                            int count, bool steps_only);
+
+}  // namespace cdpr::calib

@@ -1,0 +1,90 @@
+// The motion control loop: streams a trajectory's cable-space segments to a MotionLink at a
+// fixed rate (control.loop_rate_hz, absolute clock_nanosleep via FixedRateLoop), keeping the
+// board's planner fed without overfilling it (the link counts the board's RX bytes; the loop
+// keeps at most control.max_queued_lines queued on the host), and tracking the commanded, the
+// planned and the reported positions.
+// stop = feed hold, then flush (the link resets the board once it is at rest);
+// emergency stop = immediate board reset and a latched fault that only clear_fault() removes.
+// Threads: tick()/run() on the control thread; request_*() from any thread (atomics).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <span>
+#include <string>
+
+#include "cdpr/control/fixed_rate_loop.hpp"
+#include "cdpr/control/motion_link.hpp"
+#include "cdpr/control/trajectory.hpp"
+#include "cdpr/core/config_board.hpp"
+
+namespace cdpr {
+
+enum class MotionLoopState { idle, streaming, finishing, stopping, done, stopped, fault };
+const char* to_string(MotionLoopState s);
+
+struct MotionTrack {
+  std::size_t segments_total = 0;
+  std::size_t segments_queued = 0;
+  double elapsed_s = 0;                       ///< since start()
+  std::array<double, 4> planned_axis_mm{};    ///< where the plan says the axes are now
+  std::array<double, 4> commanded_axis_mm{};  ///< last target queued
+  std::array<double, 4> reported_axis_mm{};   ///< last position the board reported
+  bool reported_valid = false;
+  double max_lag_mm = 0;  ///< largest |planned - reported| seen on any axis (includes status latency)
+};
+
+struct MotionRunReport {
+  MotionLoopState state = MotionLoopState::idle;
+  bool completed = false;  ///< every segment executed and the board at rest
+  std::string error;       ///< why not, one line
+  LinkFault fault = LinkFault::none;
+  MotionTrack track;
+  LinkStats link;
+  LoopStats loop;
+};
+
+class MotionLoop {
+ public:
+  MotionLoop(MotionLink& link, const ControlConfig& control);
+
+  /// Starts streaming; `segments` must stay alive until the run ends. Fails if not idle/ended.
+  Result<void> start(std::span<const CableSegment> segments);
+  /// One control tick at time now_s (seconds, any monotonic origin): no allocation, no blocking
+  /// (except a requested clear_fault, which waits for the board).
+  void tick(double now_s);
+
+  void request_stop() { stop_req_.store(true); }
+  void request_emergency_stop() { estop_req_.store(true); }
+  void request_clear_fault() { clear_req_.store(true); }
+
+  MotionLoopState state() const { return state_; }
+  const MotionTrack& track() const { return track_; }
+  const std::string& error() const { return error_; }
+
+  /// start() + tick() at the loop rate until the run ends (done, stopped, fault), `cancel`
+  /// becomes true (then: stop) or timeout_s passes (then: stop, and an error).
+  MotionRunReport run(std::span<const CableSegment> segments, double timeout_s,
+                      const std::atomic<bool>* cancel = nullptr);
+
+ private:
+  void feed();
+  void update_track(double now_s);
+
+  MotionLink& link_;
+  ControlConfig control_;
+  std::span<const CableSegment> segments_;
+  MotionLoopState state_ = MotionLoopState::idle;
+  MotionTrack track_;
+  std::string error_;
+  std::array<double, 4> start_axis_mm_{};  ///< reported position at start()
+  double start_s_ = -1;
+  std::uint64_t status_at_drain_ = 0;
+  bool wait_queued_ = false;
+  std::atomic<bool> stop_req_{false};
+  std::atomic<bool> estop_req_{false};
+  std::atomic<bool> clear_req_{false};
+};
+
+}  // namespace cdpr

@@ -1,0 +1,41 @@
+// The `board:` and `control:` config sections: the grbl motion board on a serial port
+// (io/grbl_link.hpp) and the fixed-rate control loop that feeds it (control/motion_loop.hpp).
+// Units in names; read at start-up only.
+#pragma once
+
+#include <array>
+#include <string>
+
+namespace cdpr {
+
+class YamlMap;
+
+struct BoardConfig {
+  std::string port = "/dev/ttyACM0";  ///< serial device (a pty path works too)
+  int baud = 115200;
+  double status_poll_rate_hz = 10.0;  ///< how often `?` is sent
+  /// A board that sends nothing for this long although it was asked (`?` is always pending)
+  /// is a fault; also the limit for start-up replies.
+  double response_timeout_s = 2.0;
+  /// Usable RX buffer bytes for character counting; 0 = from `$I` [OPT:...] (size - 1), 127 if absent.
+  int rx_buffer_bytes = 0;
+  bool unlock_on_startup = false;  ///< send `$X` when the board starts in alarm
+  std::string axis_letters = "XYZA";  ///< the board axis of each cable, in cable order
+  /// Expected $110-$113 (max rate, mm/min) and $120-$123 (acceleration, mm/s^2) per axis.
+  std::array<double, 4> max_rate_mm_min{6000, 6000, 6000, 6000};
+  std::array<double, 4> acceleration_mm_s2{500, 500, 500, 500};
+};
+
+struct ControlConfig {
+  double loop_rate_hz = 500.0;  ///< control loop rate (absolute clock_nanosleep)
+  /// Lines the loop keeps queued on the host side ahead of what the board's RX buffer holds.
+  int max_queued_lines = 16;
+  /// Cap on lines in the board (sent, not yet acknowledged); 0 = as many as the RX buffer holds.
+  /// A small cap keeps the latency between a command and the motion short.
+  int max_lines_in_flight = 0;
+};
+
+void parse_board_section(YamlMap& m, BoardConfig& out);
+void parse_control_section(YamlMap& m, ControlConfig& out);
+
+}  // namespace cdpr

@@ -1,0 +1,46 @@
+// The `sim:` config section: the simulated grbl board (sim/grbl_sim.hpp) and the simulated
+// robot's hidden true geometry (sim/sim_robot.hpp), which may differ from the nominal
+// robot:/drives: sections on purpose so that calibration has something to find. Start-up only.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include <Eigen/Core>
+
+namespace cdpr {
+
+class YamlMap;
+
+struct SimBoardConfig {
+  bool classic = false;  ///< true: "Grbl 1.1h" (128-byte RX, 15 blocks, no sticky error); false: grblHAL
+  int rx_buffer_bytes = 0;  ///< RX buffer size reported in [OPT:] (usable = size - 1); 0 = 128 classic / 1024
+  int planner_blocks = 0;   ///< planner size; 0 = 15 classic / 35 grblHAL
+  /// true: the board starts with $100-$133 matching robot:/drives:/board: (as after `cdpr board
+  /// settings --write`); false: grbl factory defaults (250 steps/mm).
+  bool preload_settings = true;
+  /// Probability per reply line that the board also sends a line of garbage bytes (noisy cable test).
+  double garbage_line_rate = 0.0;
+};
+
+struct SimTrueGeometry {
+  /// Added to robot.anchors_mm, mm.
+  std::array<Eigen::Vector2d, 4> anchor_offsets_mm{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+                                                   Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  /// True winding diameters, mm; all 0 = the nominal ones.
+  std::array<double, 4> effective_diameter_mm{0, 0, 0, 0};
+  /// Added to the nominal cable lengths at motor position 0, mm.
+  std::array<double, 4> zero_length_error_mm{0, 0, 0, 0};
+  /// Cable stiffness for the slack/stretch model, N/mm.
+  double cable_stiffness_N_per_mm = 500.0;
+};
+
+struct SimConfig {
+  std::uint64_t seed = 1;
+  SimBoardConfig board;
+  SimTrueGeometry true_geometry;
+};
+
+void parse_sim_section(YamlMap& m, SimConfig& out);
+
+}  // namespace cdpr

@@ -1,0 +1,139 @@
+// GrblLink: the host side of the grbl 1.1 protocol on a serial port (grbl, grblHAL, FluidNC),
+// implementing MotionLink for the control loop plus the blocking bring-up calls of `cdpr board`.
+//
+// Start-up: soft reset (0x18), wait for the welcome line, `$I` (version, [OPT:] RX buffer
+// size), a status report (axis count), `$X` only if asked. Streaming: character counting -- the
+// bytes of sent, unacknowledged lines (with their '\n') never exceed the board's RX buffer;
+// every ok/error is matched to the oldest unacknowledged line. Real-time bytes (`?` `!` `~`
+// 0x18 0x85) bypass the count. Faults latch with a one-line reason: silence beyond
+// board.response_timeout_s, a vanished port, ALARM:N, error:N while streaming, an unasked reset,
+// a lost acknowledgement. A rejected line or a lost acknowledgement stops motion (feed hold,
+// then reset once stopped); an alarm has stopped it already.
+// Threads: one owner thread. poll()/queue_move() do not allocate once running (fixed rings).
+#pragma once
+
+#include <array>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cdpr/control/motion_link.hpp"
+#include "cdpr/core/config_board.hpp"
+#include "cdpr/io/grbl_line_ring.hpp"
+#include "cdpr/io/grbl_protocol.hpp"
+#include "cdpr/io/serial_port.hpp"
+
+namespace cdpr {
+
+/// What the board said about itself at start-up.
+struct GrblBoardInfo {
+  std::string welcome;     ///< the welcome line, e.g. "Grbl 1.1h ['$' for help]"
+  std::string firmware;    ///< "Grbl" or "GrblHAL"
+  std::string version;     ///< "1.1h"
+  bool grblhal = false;
+  std::vector<std::string> info_lines;  ///< everything `$I` printed (brackets removed)
+  std::string ver;         ///< [VER:...] content
+  std::string opt;         ///< [OPT:...] content
+  std::optional<int> planner_blocks;     ///< from [OPT:]
+  std::optional<int> reported_rx_bytes;  ///< from [OPT:]
+  std::size_t rx_buffer_bytes = 0;       ///< what the link counts against (usable bytes)
+  std::string rx_buffer_source;          ///< "config", "[OPT:]" or "classic default"
+  int axes = 0;                          ///< coordinates in the status report
+  bool started_in_alarm = false;
+};
+
+class GrblLink final : public MotionLink {
+ public:
+  /// Opens `board.port` at `board.baud` and brings the board up (see above). Fails with a one-line
+  /// reason: port missing, no welcome within the response timeout, fewer axes than cables, ...
+  static Result<std::unique_ptr<GrblLink>> connect(const BoardConfig& board, const ControlConfig& control);
+  ~GrblLink() override;
+
+  const GrblBoardInfo& info() const { return info_; }
+  const GrblStatus& last_status() const { return status_; }
+
+  // Blocking bring-up calls; nothing may be streaming (drained()).
+  /// Sends one line and waits for its ok (returns the lines printed before it) or error:N (fails).
+  Result<std::vector<std::string>> command(std::string_view line, double timeout_s = 0);
+  /// `$$` as number -> value.
+  Result<std::map<int, double>> read_settings();
+  /// Sends `?` and waits for the next status report.
+  Result<GrblStatus> query_status();
+  /// poll()s until pred() holds; fails on a fault or after timeout_s.
+  Result<void> wait_for(const std::function<bool()>& pred, double timeout_s);
+  /// Jog cancel (0x85): stops a `$J=` jog and discards the queued jog moves.
+  void jog_cancel();
+
+  // MotionLink
+  void poll() override;
+  Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) override;
+  Result<void> queue_wait_idle() override;
+  /// Queues a raw G-code line (without '\n'), counted and matched like any other.
+  Result<void> queue_line(std::string_view line);
+  std::size_t queue_space() const override;
+  bool drained() const override;
+  void feed_hold() override;
+  void resume() override;
+  void stop() override;
+  void emergency_stop() override;
+  Result<void> clear_fault() override;
+  const LinkSnapshot& snapshot() const override { return snap_; }
+
+
+ private:
+  GrblLink(SerialPort port, const BoardConfig& board, const ControlConfig& control);
+  void handle_line(char* data, std::size_t len);
+  void handle_ack(bool ok, int code);
+  void handle_status(std::string_view line);
+  void handle_welcome(std::string_view line);
+  void handle_alarm(int code);
+  void send_pending();
+  Result<void> write_realtime(char byte);
+  void latch_fault(LinkFault kind, std::string reason, bool stop_motion);
+  void begin_stop_sequence();
+  void discard_all();
+  void lose_port(const std::string& why);
+  void update_snapshot();
+  Result<void> push_line(std::string_view line, bool wait_idle);
+  Result<std::vector<std::string>> command_raw(std::string_view line, double timeout_s);
+  Result<void> startup();
+  double now_s() const;
+
+  SerialPort port_;
+  BoardConfig board_;
+  ControlConfig control_;
+  GrblBoardInfo info_;
+  GrblStatus status_;
+  LinkSnapshot snap_;
+  GrblLineRing pending_;
+  GrblLineRing in_flight_;
+  std::array<int, 4> axis_index_{0, 1, 2, 3};  ///< index of each cable axis in a status report
+  std::size_t max_pending_ = 16;
+  std::size_t max_in_flight_lines_ = 0;
+  std::uint64_t next_seq_ = 1;
+  // Receive side.
+  std::array<char, 512> rx_line_{};
+  std::size_t rx_len_ = 0;
+  bool rx_overlong_ = false;
+  double last_rx_s_ = 0;
+  double first_unanswered_poll_s_ = -1;
+  double next_poll_s_ = 0;
+  double last_status_s_ = -1;
+  std::uint64_t status_count_at_stop_ = 0;
+  // Protocol state.
+  bool expect_welcome_ = false;   ///< we reset the board; its welcome line is due
+  bool in_startup_ = false;       ///< connect(): waiting for the first welcome (maybe a bootloader)
+  bool need_preamble_ = true;     ///< G21 G90 before the next move (after start-up and each reset)
+  bool holding_ = false;
+  enum class StopPhase { none, hold_sent, reset_sent } stop_phase_ = StopPhase::none;
+  bool stop_is_fault_ = false;
+  std::vector<std::string>* collector_ = nullptr;  ///< bring-up calls collect printed lines here
+  std::optional<std::pair<bool, int>> command_reply_;
+  std::uint64_t command_seq_ = 0;
+};
+
+}  // namespace cdpr

@@ -1,0 +1,53 @@
+// The simulated robot behind the simulated board: a hidden true geometry (config sim.true_geometry:
+// anchors, winding diameters and zero-step lengths that differ from the nominal robot:/drives:)
+// turns motor positions into the true end-effector pose, which the simulated camera renders.
+//
+// Cable model (simple on purpose): each cable is a one-sided spring of stiffness k (N/mm) and
+// rest length = the length its drum has paid out. The pose is where the taut cables balance the
+// external force (gravity): min sum k/2 max(0, |attach - anchor| - L)^2 - F.p. A consistent set of
+// lengths gives the FK pose (sagging by F/k); a cable paid out too far goes slack (tension 0),
+// one wound in too far stretches. Pure computation, const methods from any thread, no allocation.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "cdpr/core/config.hpp"
+#include "cdpr/robot/robot_model.hpp"
+
+namespace cdpr {
+
+struct SimRobotPose {
+  Eigen::Vector2d pose_mm = Eigen::Vector2d::Zero();
+  CableLengths paid_out_mm = CableLengths::Zero();  ///< rest lengths from the motor positions
+  CableLengths span_mm = CableLengths::Zero();      ///< anchor-to-attachment distance at the pose
+  CableLengths slack_mm = CableLengths::Zero();     ///< paid out - span where positive
+  CableLengths stretch_mm = CableLengths::Zero();   ///< span - paid out where positive
+  CableLengths tension_N = CableLengths::Zero();
+  int taut_cables = 0;
+  /// False when the taut cables cannot hold the platform (it would fall): pose is the last iterate.
+  bool supported = false;
+};
+
+class SimRobot {
+ public:
+  /// The true robot for a nominal config (robot:, drives:, sim.true_geometry).
+  static Result<SimRobot> create(const Config& cfg);
+
+  const RobotModel& nominal() const { return nominal_; }
+  const RobotModel& truth() const { return truth_; }
+  /// Cable paid out by each drum at these motor positions (true diameters and zero lengths).
+  CableLengths paid_out_mm(const MotorSteps& steps) const { return truth_.lengths_for_steps(steps); }
+  /// The platform pose and cable state for these motor positions; `guess_mm` speeds it up.
+  SimRobotPose pose_for_steps(const MotorSteps& steps, const Eigen::Vector2d& guess_mm) const;
+  SimRobotPose pose_for_steps(const MotorSteps& steps) const { return pose_for_steps(steps, truth_.home_mm()); }
+
+ private:
+  SimRobot(RobotModel nominal, RobotModel truth, double k, Eigen::Vector2d force)
+      : nominal_(std::move(nominal)), truth_(std::move(truth)), stiffness_N_per_mm_(k), force_N_(force) {}
+  RobotModel nominal_;
+  RobotModel truth_;
+  double stiffness_N_per_mm_;
+  Eigen::Vector2d force_N_;
+};
+
+}  // namespace cdpr

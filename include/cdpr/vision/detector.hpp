@@ -1,0 +1,55 @@
+// The landmark detector: finds the red squares of a frame, locates their edges to a fraction
+// of a pixel and measures the effector in world millimetres (issue 3).
+//
+// Pipeline: excess red (R - Y of BT.601; on YCbCr frames the Cr plane, R - Y = 1.402 (Cr - 128))
+// thresholded on a decimated grid to find blobs; square blobs classified as fixed landmarks and
+// effector from the configured layout; then on full-resolution data each side's edge is located
+// on the unclipped signal, one robust line fitted per side, corners = line intersections, centre
+// = diagonals' intersection; finally the configured measurement (scale | similarity |
+// homography | pose | auto). With tracking on, later frames search windows around the last
+// positions and fall back to the full frame when a landmark is lost.
+//
+// Threading: one detector per thread (it owns its buffers and tracking state). After the first
+// frames of a given size, detect() and detect_bgr() do not allocate (mode `scale` excepted: it
+// is the starting method done the plain OpenCV way).
+#pragma once
+
+#include <memory>
+#include <optional>
+
+#include "cdpr/core/config_vision.hpp"
+#include "cdpr/core/image.hpp"
+#include "cdpr/core/result.hpp"
+#include "cdpr/vision/camera_intrinsics.hpp"
+#include "cdpr/vision/detection.hpp"
+
+namespace cdpr::vision {
+
+class LandmarkDetector {
+ public:
+  /// Fails on an inconsistent config (e.g. mode pose without intrinsics, homography with fewer
+  /// than four fixed landmarks).
+  static Result<LandmarkDetector> create(const VisionConfig& cfg,
+                                         std::optional<CameraIntrinsics> intrinsics = std::nullopt);
+  LandmarkDetector(LandmarkDetector&&) noexcept;
+  LandmarkDetector& operator=(LandmarkDetector&&) noexcept;
+  ~LandmarkDetector();
+
+  /// Full-range BT.601 YCbCr planes (4:2:0, 4:2:2 or 4:4:4). The result stays valid until the
+  /// next call. A bad frame gives ok = false with a one-line error.
+  const DetectionResult& detect(const YCbCrView& frame);
+  /// Interleaved BGR (files, tests).
+  const DetectionResult& detect_bgr(const BgrView& frame);
+
+  /// Forget the tracking state: the next frame is searched whole.
+  void reset_tracking();
+  /// The measurement `auto` resolved to (or the configured one).
+  std::string_view mode() const;
+
+ private:
+  struct Impl;
+  explicit LandmarkDetector(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cdpr::vision

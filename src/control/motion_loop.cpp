@@ -1,0 +1,200 @@
+#include "cdpr/control/motion_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cdpr {
+
+const char* to_string(MotionLoopState s) {
+  switch (s) {
+    case MotionLoopState::idle: return "idle";
+    case MotionLoopState::streaming: return "streaming";
+    case MotionLoopState::finishing: return "finishing";
+    case MotionLoopState::stopping: return "stopping";
+    case MotionLoopState::done: return "done";
+    case MotionLoopState::stopped: return "stopped";
+    case MotionLoopState::fault: return "fault";
+  }
+  return "?";
+}
+
+MotionLoop::MotionLoop(MotionLink& link, const ControlConfig& control) : link_(link), control_(control) {}
+
+Result<void> MotionLoop::start(std::span<const CableSegment> segments) {
+  if (state_ == MotionLoopState::streaming || state_ == MotionLoopState::finishing ||
+      state_ == MotionLoopState::stopping) {
+    return fail("motion loop: a run is in progress");
+  }
+  if (state_ == MotionLoopState::fault || link_.snapshot().fault != LinkFault::none) {
+    return fail("motion loop: fault latched (" + link_.snapshot().fault_reason + "); clear it first");
+  }
+  segments_ = segments;
+  track_ = MotionTrack{};
+  track_.segments_total = segments.size();
+  track_.reported_valid = link_.snapshot().position_valid;
+  track_.reported_axis_mm = link_.snapshot().reported_axis_mm;
+  track_.planned_axis_mm = track_.reported_axis_mm;
+  track_.commanded_axis_mm = track_.reported_axis_mm;
+  start_axis_mm_ = track_.reported_axis_mm;
+  error_.clear();
+  start_s_ = -1;
+  wait_queued_ = false;
+  stop_req_ = false;
+  state_ = MotionLoopState::streaming;
+  return {};
+}
+
+void MotionLoop::feed() {
+  const std::size_t cap = static_cast<std::size_t>(std::max(control_.max_queued_lines, 1));
+  while (track_.segments_queued < segments_.size() && link_.queue_space() > 0 &&
+         link_.snapshot().lines_pending < cap) {
+    const CableSegment& s = segments_[track_.segments_queued];
+    if (auto r = link_.queue_move(s.axis_mm, s.feed_mm_min); !r) {
+      if (link_.snapshot().fault != LinkFault::none) return;  // tick() reports the fault
+      state_ = MotionLoopState::fault;
+      error_ = r.error().message;
+      return;
+    }
+    ++track_.segments_queued;
+    track_.commanded_axis_mm = s.axis_mm;
+  }
+  if (track_.segments_queued == segments_.size() && !wait_queued_ && link_.queue_space() > 0) {
+    // G4 P0: its acknowledgement means the board's planner has run empty.
+    if (link_.queue_wait_idle()) wait_queued_ = true;
+  }
+}
+
+void MotionLoop::update_track(double now_s) {
+  const LinkSnapshot& snap = link_.snapshot();
+  track_.elapsed_s = start_s_ < 0 ? 0.0 : now_s - start_s_;
+  track_.reported_valid = snap.position_valid;
+  track_.reported_axis_mm = snap.reported_axis_mm;
+  if (!segments_.empty()) {
+    // Planned position: linear in each segment between its planned start and end times.
+    const double t = track_.elapsed_s;
+    std::size_t k = 0;
+    while (k < segments_.size() && segments_[k].end_time_s < t) ++k;
+    if (k >= segments_.size()) {
+      track_.planned_axis_mm = segments_.back().axis_mm;
+    } else {
+      const CableSegment& s = segments_[k];
+      const double t0 = s.end_time_s - s.duration_s;
+      const double f = s.duration_s > 0 ? std::clamp((t - t0) / s.duration_s, 0.0, 1.0) : 1.0;
+      for (int i = 0; i < 4; ++i) {
+        const auto j = static_cast<std::size_t>(i);
+        const double a = k > 0 ? segments_[k - 1].axis_mm[j] : start_axis_mm_[j];
+        track_.planned_axis_mm[j] = a + (s.axis_mm[j] - a) * f;
+      }
+    }
+    if (snap.position_valid && state_ == MotionLoopState::streaming) {
+      for (int i = 0; i < 4; ++i) {
+        track_.max_lag_mm = std::max(track_.max_lag_mm,
+                                     std::abs(track_.planned_axis_mm[static_cast<std::size_t>(i)] -
+                                              track_.reported_axis_mm[static_cast<std::size_t>(i)]));
+      }
+    }
+  }
+}
+
+void MotionLoop::tick(double now_s) {
+  link_.poll();
+  if (estop_req_.exchange(false)) {
+    link_.emergency_stop();
+    state_ = MotionLoopState::fault;
+    error_ = link_.snapshot().fault_reason;
+  }
+  if (clear_req_.exchange(false)) {
+    if (auto r = link_.clear_fault(); r) {
+      if (state_ == MotionLoopState::fault) state_ = MotionLoopState::idle;
+      error_.clear();
+    } else {
+      error_ = r.error().message;
+    }
+  }
+  const LinkSnapshot& snap = link_.snapshot();
+  if (snap.fault != LinkFault::none && state_ != MotionLoopState::fault) {
+    state_ = MotionLoopState::fault;
+    error_ = snap.fault_reason;
+  }
+  if (stop_req_.exchange(false) &&
+      (state_ == MotionLoopState::streaming || state_ == MotionLoopState::finishing)) {
+    link_.stop();
+    state_ = MotionLoopState::stopping;
+  }
+  switch (state_) {
+    case MotionLoopState::streaming:
+    case MotionLoopState::finishing:
+      if (start_s_ < 0) start_s_ = now_s;
+      feed();
+      if (state_ == MotionLoopState::streaming && wait_queued_) {
+        state_ = MotionLoopState::finishing;
+        status_at_drain_ = UINT64_MAX;
+      }
+      if (state_ == MotionLoopState::finishing && link_.drained()) {
+        // One status report generated after the G4 P0 acknowledgement gives the final position.
+        if (status_at_drain_ == UINT64_MAX) status_at_drain_ = snap.stats.status_reports;
+        if (snap.stats.status_reports > status_at_drain_) state_ = MotionLoopState::done;
+      }
+      break;
+    case MotionLoopState::stopping:
+      if (snap.state == LinkState::idle) state_ = MotionLoopState::stopped;
+      break;
+    default:
+      break;
+  }
+  update_track(now_s);
+}
+
+MotionRunReport MotionLoop::run(std::span<const CableSegment> segments, double timeout_s,
+                                const std::atomic<bool>* cancel) {
+  MotionRunReport rep;
+  FixedRateLoop loop(control_.loop_rate_hz);
+  if (auto r = start(segments); !r) {
+    rep.state = state_;
+    rep.error = r.error().message;
+    rep.fault = link_.snapshot().fault;
+    rep.link = link_.snapshot().stats;
+    return rep;
+  }
+  const double t0 = static_cast<double>(monotonic_ns()) * 1e-9;
+  bool timed_out = false;
+  bool cancelled = false;
+  double fault_since_s = -1;
+  while (true) {
+    loop.wait_next();
+    const double now = static_cast<double>(monotonic_ns()) * 1e-9;
+    if (!cancelled && cancel && cancel->load()) {
+      cancelled = true;
+      request_stop();
+    }
+    if (!timed_out && now - t0 > timeout_s) {
+      timed_out = true;
+      request_stop();
+    }
+    tick(now);
+    loop.work_done();
+    if (state_ == MotionLoopState::done || state_ == MotionLoopState::stopped) break;
+    // After a fault the link may still be bringing the board to rest (hold, then reset): keep
+    // servicing it until that is over (a silent board ends it through the response timeout).
+    if (state_ == MotionLoopState::fault && !link_.snapshot().stop_in_progress) break;
+    if (state_ == MotionLoopState::fault && fault_since_s < 0) fault_since_s = now;
+    if (fault_since_s >= 0 && now - fault_since_s > 30.0) break;
+    // A stop that cannot complete (board gone quiet) ends as a fault through the link's timeout.
+    if (timed_out && now - t0 > timeout_s + 30.0) {
+      error_ = "motion loop: stop did not complete";
+      break;
+    }
+  }
+  rep.state = state_;
+  rep.completed = state_ == MotionLoopState::done;
+  rep.error = error_;
+  if (timed_out && rep.error.empty()) rep.error = "motion run timed out after " + std::to_string(timeout_s) + " s; stopped";
+  if (cancelled && rep.error.empty() && !rep.completed) rep.error = "cancelled; stopped";
+  rep.fault = link_.snapshot().fault;
+  rep.track = track_;
+  rep.link = link_.snapshot().stats;
+  rep.loop = loop.stats();
+  return rep;
+}
+
+}  // namespace cdpr

@@ -1,0 +1,434 @@
+#include "cdpr/vision/detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "blobs.hpp"
+#include "classify.hpp"
+#include "cdpr/vision/scale_method.hpp"
+#include "plane_map.hpp"
+#include "refine.hpp"
+#include "signal.hpp"
+
+namespace cdpr::vision {
+
+using namespace detail;
+
+namespace {
+
+constexpr int kMaxFixedLandmarks = 16;
+constexpr int kGapCells = 2;  // bridges dark cables up to ~8 px wide
+
+enum class Mode { Scale, Similarity, Homography, Pose };
+
+std::string_view mode_name(Mode m) {
+  switch (m) {
+    case Mode::Scale: return "scale";
+    case Mode::Similarity: return "similarity";
+    case Mode::Homography: return "homography";
+    case Mode::Pose: return "pose";
+  }
+  return "?";
+}
+
+double max_corner_shift(const std::array<Point2, 4>& a, const std::array<Point2, 4>& b) {
+  double m = 0;
+  for (std::size_t k = 0; k < 4; ++k) m = std::max(m, std::hypot(a[k].x - b[k].x, a[k].y - b[k].y));
+  return m;
+}
+
+std::array<Point2, 4> world_corners(Point2 c, double size) {
+  const double h = size / 2;
+  return {Point2{c.x - h, c.y - h}, Point2{c.x + h, c.y - h}, Point2{c.x + h, c.y + h}, Point2{c.x - h, c.y + h}};
+}
+
+}  // namespace
+
+struct LandmarkDetector::Impl {
+  VisionConfig cfg;
+  std::optional<CameraIntrinsics> cam;
+  Mode mode = Mode::Similarity;
+  BlobFinder blobs;
+  std::vector<Blob> blob_list;
+  std::vector<SquareFit> cands;
+  RefineScratch scratch;
+  Assignment assign;
+  DetectionResult result;
+  char msg[256] = {};
+
+  // Tracking: the last quadrilateral (image px) per slot (fixed landmarks, then the effector).
+  std::vector<std::array<Point2, 4>> track_quad;
+  std::vector<Point2> track_velocity;
+  std::vector<SquareFit> track_fit;
+  bool tracking_valid = false;
+
+  // Mode scale on YCbCr input: the starting method works on BGR.
+  cv::Mat ycrcb, bgr, cb_up, cr_up;
+
+  const CameraIntrinsics* camp() const { return cam ? &*cam : nullptr; }
+
+  void begin() {
+    result.ok = false;
+    result.error.clear();
+    result.mode = mode_name(mode);
+    result.tracked = false;
+    result.landmarks.clear();
+    result.has_effector = false;
+    result.scale_px_per_mm = 0;
+  }
+
+  void set_error(const char* fmt, const char* arg = "") {
+    std::snprintf(msg, sizeof msg, fmt, arg);
+    result.error.assign(msg);
+    result.ok = false;
+  }
+
+  bool accept(const SquareFit& f) const {
+    return f.side_ratio <= 1 + cfg.square_tolerance && f.side_px >= cfg.min_landmark_px &&
+           f.side_px <= cfg.max_landmark_px && f.inliers >= f.samples / 2;
+  }
+
+  // Chroma (excess red) first: it always steps at a landmark's edge; then, if configured, the
+  // full-resolution luma merged in side by side (JPEG 4:2:0 chroma alone is coarse).
+  template <class Signal, class Luma>
+  bool refine(const Signal& sig, const Luma& luma, const std::array<Point2, 4>& coarse, SquareFit& f,
+              bool fine_only = false) {
+    SquareFit first;
+    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only)) return false;
+    if (!cfg.refine_luma) {
+      f = first;
+      return true;
+    }
+    refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f);
+    return true;
+  }
+
+  template <class Signal, class Luma, class Build>
+  void run(const Signal& sig, const Luma& luma, int width, int height, Build build) {
+    if (cfg.tracking && tracking_valid && track(sig, luma, width, height, build)) {
+      result.tracked = true;
+    } else if (!full_frame(sig, luma, width, height, build)) {
+      tracking_valid = false;
+      return;
+    }
+    measure();
+  }
+
+  template <class Signal, class Luma, class Build>
+  bool full_frame(const Signal& sig, const Luma& luma, int width, int height, Build build) {
+    const CellRect all{0, 0, width / kCellPx, height / kCellPx};
+    const double min_cells = 0.5 * (cfg.min_landmark_px / kCellPx) * (cfg.min_landmark_px / kCellPx);
+    cands.clear();
+    if (!build(all) || !blobs.label(static_cast<int>(min_cells), kGapCells, blob_list)) {
+      set_error("the frame is too noisy to label (too many red regions)");
+      return false;
+    }
+    for (const Blob& b : blob_list) {
+      if (b.side_px < 0.7 * cfg.min_landmark_px || b.side_px > 1.3 * cfg.max_landmark_px) continue;
+      if (b.fill < 0.75 || b.fill > 1.3 || b.side_ratio > 1.6) continue;  // disks, bars, clutter
+      SquareFit f;
+      if (!refine(sig, luma, b.corners_px, f)) continue;
+      if (accept(f) && cands.size() < 64) cands.push_back(f);
+    }
+    classify(cands, cfg, assign);
+    const std::size_t nf = cfg.fixed_landmarks.size();
+    track_fit.resize(nf + 1);
+    for (std::size_t i = 0; i < nf; ++i) {
+      if (assign.fixed[i] < 0) {
+        if (cands.empty()) {
+          set_error("no red landmark found");
+        } else {
+          set_error("fixed landmark %s not found", cfg.fixed_landmarks[i].name.c_str());
+        }
+        report_found();
+        return false;
+      }
+      track_fit[i] = cands[static_cast<std::size_t>(assign.fixed[i])];
+    }
+    if (assign.effector < 0) {
+      report_found();
+      set_error("effector landmark not found");
+      return false;
+    }
+    track_fit[nf] = cands[static_cast<std::size_t>(assign.effector)];
+    for (std::size_t i = 0; i <= nf; ++i) track_velocity[i] = {0, 0};
+    return true;
+  }
+
+  // Fixed landmarks found so far are still reported when the frame fails.
+  void report_found() {
+    for (std::size_t i = 0; i < cfg.fixed_landmarks.size(); ++i) {
+      if (assign.fixed[i] >= 0) push_landmark(i, cands[static_cast<std::size_t>(assign.fixed[i])], 0);
+    }
+  }
+
+  template <class Signal, class Luma, class Build>
+  bool track(const Signal& sig, const Luma& luma, int width, int height, Build build) {
+    const std::size_t n = cfg.fixed_landmarks.size() + 1;
+    for (std::size_t i = 0; i < n; ++i) {
+      std::array<Point2, 4> q = track_quad[i];
+      double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+      for (auto& p : q) {
+        p.x += track_velocity[i].x;
+        p.y += track_velocity[i].y;
+        x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+      }
+      const double last_side = track_fit[i].side_px;
+      // Fast path: the predicted corners are usually within a pixel or two, so only the fine pass
+      // is needed; it must land where predicted, else the window search below takes over.
+      {
+        SquareFit f;
+        if (refine(sig, luma, q, f, true) && accept(f) && std::abs(f.side_px - last_side) <= 0.05 * last_side &&
+            max_corner_shift(f.corners_px, q) < 2.0) {
+          const Point2 before = track_fit[i].center_px;
+          track_velocity[i] = i + 1 == n ? Point2{f.center_px.x - before.x, f.center_px.y - before.y} : Point2{0, 0};
+          track_fit[i] = f;
+          continue;
+        }
+      }
+      const double m = cfg.tracking_margin_px;
+      const int cx0 = std::max(0, static_cast<int>((x0 - m) / kCellPx));
+      const int cy0 = std::max(0, static_cast<int>((y0 - m) / kCellPx));
+      const int cx1 = std::min(width / kCellPx, static_cast<int>((x1 + m) / kCellPx) + 1);
+      const int cy1 = std::min(height / kCellPx, static_cast<int>((y1 + m) / kCellPx) + 1);
+      const CellRect r{cx0, cy0, cx1 - cx0, cy1 - cy0};
+      const double min_cells = 0.5 * (last_side / kCellPx) * (last_side / kCellPx);
+      if (!build(r) || !blobs.label(static_cast<int>(min_cells), kGapCells, blob_list)) return false;
+      const Blob* best = nullptr;
+      for (const Blob& b : blob_list) {
+        if (std::abs(b.side_px - last_side) > 0.3 * last_side + kCellPx) continue;
+        if (b.fill < 0.75 || b.fill > 1.3 || b.side_ratio > 1.6) continue;
+        if (!best || b.area_cells > best->area_cells) best = &b;
+      }
+      if (!best) return false;
+      SquareFit f;
+      if (!refine(sig, luma, best->corners_px, f)) return false;
+      if (!accept(f) || std::abs(f.side_px - last_side) > 0.15 * last_side) return false;
+      const Point2 before = track_fit[i].center_px;
+      track_velocity[i] = i + 1 == n ? Point2{f.center_px.x - before.x, f.center_px.y - before.y} : Point2{0, 0};
+      track_fit[i] = f;
+    }
+    return true;
+  }
+
+  void push_landmark(std::size_t slot, const SquareFit& f, double scale) {
+    LandmarkResult l;
+    const bool fixed = slot < cfg.fixed_landmarks.size();
+    l.name = fixed ? std::string_view(cfg.fixed_landmarks[slot].name) : std::string_view("effector");
+    l.size_mm = fixed ? cfg.fixed_landmarks[slot].size_mm : cfg.effector_size_mm;
+    l.fixed = fixed;
+    l.corners_px = f.corners_px;
+    l.center_px = f.center_px;
+    l.side_px = f.side_px;
+    l.measured_size_mm = scale > 0 ? f.side_px / scale : 0;
+    l.edge_sigma_px = f.edge_sigma_px;
+    result.landmarks.push_back(l);
+  }
+
+  void measure() {
+    const std::size_t nf = cfg.fixed_landmarks.size();
+    if (mode == Mode::Pose && nf < 4) {
+      // The fronto-parallel pose is a similarity only in square pixels: rescale the ideal image
+      // to the mean focal length (a webcam's fx and fy differ by a few 0.1 %, i.e. ~1 mm here).
+      const double f = 0.5 * (cam->fx + cam->fy);
+      auto sq = [&](Point2& p) {
+        p = {cam->cx + f * (p.x - cam->cx) / cam->fx, cam->cy + f * (p.y - cam->cy) / cam->fy};
+      };
+      for (std::size_t i = 0; i <= nf; ++i) {
+        for (auto& p : track_fit[i].corners_ideal) sq(p);
+        sq(track_fit[i].center_ideal);
+      }
+    }
+    Correspondences c;
+    for (std::size_t i = 0; i < nf; ++i) {
+      const auto& fl = cfg.fixed_landmarks[i];
+      const auto w = world_corners({fl.center_mm.x(), fl.center_mm.y()}, fl.size_mm);
+      for (std::size_t k = 0; k < 4; ++k) c.add(w[k], track_fit[i].corners_ideal[k]);
+    }
+    PlaneMap map;
+    bool ok = false;
+    switch (mode) {
+      case Mode::Similarity: ok = fit_similarity(c, map); break;
+      case Mode::Homography: ok = fit_homography(c, map); break;
+      case Mode::Pose: ok = fit_pose(c, *cam, nf >= 4, map); break;
+      case Mode::Scale: break;
+    }
+    if (!ok) {
+      set_error("the plane fit failed (degenerate landmark layout)");
+      tracking_valid = false;
+      return;
+    }
+    const SquareFit& e = track_fit[nf];
+    const double z = cfg.effector_plane_offset_mm;
+    if (mode == Mode::Similarity && z != 0) {
+      // No intrinsics: the camera distance follows from the effector's apparent magnification
+      // against the fixed landmarks' scale, m = D / (D + z); principal point at the image centre.
+      const double m = e.side_px / cfg.effector_size_mm / map.scale_px_per_mm;
+      if (m > 1.0001 || m < 0.9999) map.distance_mm = std::abs(z * m / (1 - m));
+      map.principal_px = {0.5 * (frame_w - 1), 0.5 * (frame_h - 1)};
+    }
+    const Point2 pos = map.to_world(e.center_ideal, z);
+    // Local scale at the effector (its plane), for sizes and sigma.
+    const Point2 pdx = map.to_world({e.center_ideal.x + 1, e.center_ideal.y}, z);
+    const Point2 pdy = map.to_world({e.center_ideal.x, e.center_ideal.y + 1}, z);
+    const double mm_per_px = 0.5 * (std::hypot(pdx.x - pos.x, pdx.y - pos.y) + std::hypot(pdy.x - pos.x, pdy.y - pos.y));
+    for (std::size_t i = 0; i < nf; ++i) push_landmark(i, track_fit[i], 0);
+    push_landmark(nf, e, 0);
+    // Measured sizes: the mean side through the plane map (each landmark in its own plane).
+    for (std::size_t i = 0; i <= nf; ++i) {
+      const SquareFit& f = track_fit[i];
+      const double zz = i == nf ? z : 0.0;
+      double side = 0;
+      for (std::size_t k = 0; k < 4; ++k) {
+        const Point2 a = map.to_world(f.corners_ideal[k], zz), b = map.to_world(f.corners_ideal[(k + 1) % 4], zz);
+        side += std::hypot(b.x - a.x, b.y - a.y) / 4;
+      }
+      result.landmarks[i].measured_size_mm = side;
+    }
+    // 1-sigma: the effector centre from its four lines, plus the plane map's translation and
+    // scale/rotation uncertainty from its corner residuals, carried to the effector's distance.
+    const double sx = 0.5 * std::hypot(e.line_sigma_px[1], e.line_sigma_px[3]);
+    const double sy = 0.5 * std::hypot(e.line_sigma_px[0], e.line_sigma_px[2]);
+    const double dof = std::max(1, 2 * map.n - map.params);
+    const double s_corner = std::max(map.rms_px * std::sqrt(2.0 * map.n / dof), 0.02);
+    const double s_t = s_corner / std::sqrt(static_cast<double>(map.n));
+    const double d = std::hypot(e.center_ideal.x - map.centroid_px.x, e.center_ideal.y - map.centroid_px.y);
+    const double s_rot = s_t * d / map.spread_px;
+    result.scale_px_per_mm = map.scale_px_per_mm;
+    result.has_effector = true;
+    result.effector.center_px = e.center_px;
+    result.effector.position_mm = pos;
+    result.effector.sigma_mm = {std::sqrt(sx * sx + s_t * s_t + s_rot * s_rot) * mm_per_px,
+                                std::sqrt(sy * sy + s_t * s_t + s_rot * s_rot) * mm_per_px};
+    result.ok = pos.x == pos.x && pos.y == pos.y;
+    if (!result.ok) set_error("the effector position is not finite");
+    for (std::size_t i = 0; i <= nf; ++i) track_quad[i] = track_fit[i].corners_px;
+    tracking_valid = result.ok;
+  }
+
+  int frame_w = 0, frame_h = 0;
+};
+
+Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::optional<CameraIntrinsics> intrinsics) {
+  auto impl = std::make_unique<Impl>();
+  impl->cfg = cfg;
+  impl->cam = intrinsics;
+  const std::size_t nf = cfg.fixed_landmarks.size();
+  if (nf == 0) return fail("vision: at least one fixed landmark is needed");
+  if (nf > kMaxFixedLandmarks) return fail("vision: at most 16 fixed landmarks are supported");
+  const std::string& m = cfg.measurement;
+  if (m == "scale") {
+    impl->mode = Mode::Scale;
+  } else if (m == "similarity") {
+    if (nf < 2) return fail("vision.measurement similarity needs two fixed landmarks");
+    impl->mode = Mode::Similarity;
+  } else if (m == "homography") {
+    if (nf < 4) return fail("vision.measurement homography needs four fixed landmarks");
+    impl->mode = Mode::Homography;
+  } else if (m == "pose") {
+    if (!intrinsics) return fail("vision.measurement pose needs camera.intrinsics_file");
+    if (nf < 2) return fail("vision.measurement pose needs two fixed landmarks");
+    impl->mode = Mode::Pose;
+  } else if (m == "auto") {
+    impl->mode = nf < 2 ? Mode::Scale : intrinsics ? Mode::Pose : nf >= 4 ? Mode::Homography : Mode::Similarity;
+  } else {
+    return fail("vision.measurement: unknown mode '" + m + "'");
+  }
+  impl->blobs.set_threshold(cfg.excess_red_threshold);
+  impl->result.landmarks.reserve(nf + 1);
+  impl->result.error.reserve(256);
+  impl->cands.reserve(64);
+  impl->blob_list.reserve(1024);
+  impl->assign.fixed.reserve(nf);
+  impl->track_quad.resize(nf + 1);
+  impl->track_velocity.resize(nf + 1);
+  impl->track_fit.resize(nf + 1);
+  impl->scratch.reserve(4096);
+  return LandmarkDetector(std::move(impl));
+}
+
+LandmarkDetector::LandmarkDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+LandmarkDetector::LandmarkDetector(LandmarkDetector&&) noexcept = default;
+LandmarkDetector& LandmarkDetector::operator=(LandmarkDetector&&) noexcept = default;
+LandmarkDetector::~LandmarkDetector() = default;
+
+void LandmarkDetector::reset_tracking() { impl_->tracking_valid = false; }
+std::string_view LandmarkDetector::mode() const { return mode_name(impl_->mode); }
+
+const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
+  Impl& d = *impl_;
+  d.begin();
+  if (f.y.empty() || f.cr.empty() || f.cb.empty()) {
+    d.set_error("empty frame (zero size or no data)");
+    return d.result;
+  }
+  const bool sub_ok = (f.cr.width == f.y.width || f.cr.width == (f.y.width + 1) / 2) &&
+                      (f.cr.height == f.y.height || f.cr.height == (f.y.height + 1) / 2) &&
+                      f.cb.width == f.cr.width && f.cb.height == f.cr.height;
+  if (!sub_ok || f.y.stride < f.y.width || f.cr.stride < f.cr.width || f.cb.stride < f.cb.width) {
+    d.set_error("inconsistent YCbCr planes (sizes or strides)");
+    return d.result;
+  }
+  if (f.y.width < 2 * kCellPx || f.y.height < 2 * kCellPx) {
+    d.set_error("frame too small");
+    return d.result;
+  }
+  d.frame_w = f.y.width;
+  d.frame_h = f.y.height;
+  if (d.mode == Mode::Scale) {
+    // The starting method works on BGR: upsample chroma, convert (allocates; baseline only).
+    const cv::Mat y(f.y.height, f.y.width, CV_8UC1, const_cast<std::uint8_t*>(f.y.data), static_cast<std::size_t>(f.y.stride));
+    const cv::Mat cr(f.cr.height, f.cr.width, CV_8UC1, const_cast<std::uint8_t*>(f.cr.data), static_cast<std::size_t>(f.cr.stride));
+    const cv::Mat cb(f.cb.height, f.cb.width, CV_8UC1, const_cast<std::uint8_t*>(f.cb.data), static_cast<std::size_t>(f.cb.stride));
+    cv::resize(cr, d.cr_up, y.size(), 0, 0, cv::INTER_LINEAR);
+    cv::resize(cb, d.cb_up, y.size(), 0, 0, cv::INTER_LINEAR);
+    const cv::Mat planes[3] = {y, d.cr_up, d.cb_up};
+    cv::merge(planes, 3, d.ycrcb);
+    cv::cvtColor(d.ycrcb, d.bgr, cv::COLOR_YCrCb2BGR);
+    detect_scale(BgrView{d.bgr.data, d.bgr.cols, d.bgr.rows, static_cast<std::ptrdiff_t>(d.bgr.step), 3}, d.cfg, d.result);
+    return d.result;
+  }
+  const CrSignal cr{f.cr, static_cast<double>(f.cr.width) / f.y.width, static_cast<double>(f.cr.height) / f.y.height,
+                   f.y.width, f.y.height};
+  const LumaSignal luma{f.y};
+  d.run(cr, luma, f.y.width, f.y.height, [&](CellRect r) { return d.blobs.build_from_cr(f.cr, f.y.width, f.y.height, r); });
+  return d.result;
+}
+
+const DetectionResult& LandmarkDetector::detect_bgr(const BgrView& f) {
+  Impl& d = *impl_;
+  d.begin();
+  if (f.data == nullptr || f.width <= 0 || f.height <= 0) {
+    d.set_error("empty frame (zero size or no data)");
+    return d.result;
+  }
+  if (f.channels != 3) {
+    std::snprintf(d.msg, sizeof d.msg, "expected a 3-channel BGR image, got %d channel(s)", f.channels);
+    d.result.error.assign(d.msg);
+    return d.result;
+  }
+  if (f.stride < 3 * static_cast<std::ptrdiff_t>(f.width)) {
+    d.set_error("BGR stride is smaller than the row");
+    return d.result;
+  }
+  if (f.width < 2 * kCellPx || f.height < 2 * kCellPx) {
+    d.set_error("frame too small");
+    return d.result;
+  }
+  d.frame_w = f.width;
+  d.frame_h = f.height;
+  if (d.mode == Mode::Scale) {
+    detect_scale(f, d.cfg, d.result);
+    return d.result;
+  }
+  const BgrSignal sig{f};
+  const BgrLumaSignal luma{f};
+  d.run(sig, luma, f.width, f.height, [&](CellRect r) { return d.blobs.build_from_bgr(f, r); });
+  return d.result;
+}
+
+}  // namespace cdpr::vision

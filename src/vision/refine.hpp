@@ -1,0 +1,62 @@
+// Internal: sub-pixel square geometry. Along each side of a coarse quadrilateral, profiles of
+// the unclipped excess-red signal are taken across the edge; each profile's edge position is
+// its normalised area over a window re-centred on the edge (unbiased for any symmetric blur, and
+// it averages noise without taking in the texture far from the edge), with
+// the inside and outside levels fitted along the whole side (a straight trend: light gradients)
+// rather than taken from each noisy profile; one
+// line is fitted per side with Tukey weights (cables, specks and corners' neighbourhoods drop
+// out); corners are the intersections of adjacent lines, the centre the diagonals' intersection.
+// With intrinsics, edge points are undistorted before fitting (sides are straight only in the
+// ideal image) and the corners are distorted back for reporting.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "cdpr/vision/camera_intrinsics.hpp"
+#include "cdpr/vision/detection.hpp"
+
+namespace cdpr::vision::detail {
+
+struct Line {
+  double nx = 0, ny = 0, c = 0;  ///< nx x + ny y = c, unit normal
+};
+
+struct SquareFit {
+  std::array<Point2, 4> corners_px;     ///< image (as seen, distorted) TL, TR, BR, BL
+  std::array<Point2, 4> corners_ideal;  ///< undistorted pinhole pixels (= corners_px without a lens)
+  Point2 center_px, center_ideal;
+  std::array<Line, 4> lines;               ///< the sides in the ideal image (top, right, bottom, left)
+  std::array<double, 4> line_sigma_px{};  ///< 1-sigma of each line's offset
+  double edge_sigma_px = 0;               ///< robust spread of edge samples about their lines
+  double side_px = 0;                     ///< mean side (ideal image)
+  double side_ratio = 0;                  ///< longest / shortest side
+  int inliers = 0, samples = 0;
+};
+
+struct RefineScratch {
+  std::vector<Point2> pts;
+  std::vector<double> res, tmp, w;
+  std::vector<double> prof_t, prof_in, prof_out;  ///< per profile along one side
+  std::vector<double> prof;                        ///< the profiles' samples, one after another
+  void reserve(std::size_t n);
+};
+
+/// Refines a coarse quadrilateral (TL, TR, BR, BL, image px). `window_px` is the half width of
+/// the window, centred on the edge, whose area locates it (profiles reach 3 px further). False if a side has too few usable edge samples.
+/// `fine_only`: the corners are already within ~2 px (tracking), skip the coarse pass.
+template <class Signal>
+bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, double window_px,
+                   const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only = false);
+
+/// Refines again on a second signal from `first`'s corners (e.g. full-resolution luma after
+/// chroma) and merges the two line sets side by side, weighted by their offsets' variances;
+/// `out` = first when the second signal has no usable edges.
+template <class Signal>
+void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
+                  RefineScratch& scratch, SquareFit& out);
+
+/// Intersection of two lines (false if parallel).
+bool intersect(const Line& a, const Line& b, Point2& p);
+
+}  // namespace cdpr::vision::detail

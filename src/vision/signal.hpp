@@ -1,0 +1,90 @@
+// Internal: the unclipped excess-red signal E = R - Y (BT.601) sampled bilinearly at
+// full-resolution pixel coordinates, from the Cr plane or from BGR pixels. Edges are located on
+// this signal, never on the 8-bit clipped threshold image.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "cdpr/core/image.hpp"
+#include "cdpr/vision/detection.hpp"
+
+namespace cdpr::vision::detail {
+
+/// E from the Cr plane: R - Y = 1.402 (Cr - 128) for full-range BT.601. The chroma plane may be
+/// subsampled; JPEG (JFIF) sites chroma samples at the centre of the luma pixels they cover.
+struct CrSignal {
+  PlaneView cr;
+  double rx = 1, ry = 1;  ///< chroma samples per luma pixel
+  int full_width = 0, full_height = 0;
+
+  bool sample(double x, double y, double& e) const {
+    const double xc = (x + 0.5) * rx - 0.5, yc = (y + 0.5) * ry - 0.5;
+    if (!(xc >= 0 && yc >= 0 && xc < cr.width - 1 && yc < cr.height - 1)) return false;
+    const int x0 = static_cast<int>(xc), y0 = static_cast<int>(yc);
+    const double fx = xc - x0, fy = yc - y0;
+    const std::uint8_t* r0 = cr.row(y0) + x0;
+    const std::uint8_t* r1 = r0 + cr.stride;
+    const double top = r0[0] + fx * (r0[1] - r0[0]);
+    const double bot = r1[0] + fx * (r1[1] - r1[0]);
+    e = 1.402 * (top + fy * (bot - top) - 128.0);
+    return true;
+  }
+};
+
+/// Luma alone (full resolution). Its step at a landmark edge may have either sign (red paper is
+/// darker than a white platform, lighter than a black pulley); the edge locator does not care.
+struct LumaSignal {
+  PlaneView y;
+
+  bool sample(double x, double yy, double& e) const {
+    if (!(x >= 0 && yy >= 0 && x < y.width - 1 && yy < y.height - 1)) return false;
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(yy);
+    const double fx = x - x0, fy = yy - y0;
+    const std::uint8_t* r0 = y.row(y0) + x0;
+    const std::uint8_t* r1 = r0 + y.stride;
+    const double top = r0[0] + fx * (r0[1] - r0[0]);
+    const double bot = r1[0] + fx * (r1[1] - r1[0]);
+    e = top + fy * (bot - top);
+    return true;
+  }
+};
+
+/// Luma of BGR pixels (BT.601).
+struct BgrLumaSignal {
+  BgrView bgr;
+
+  static double luma(const std::uint8_t* p) { return 0.299 * p[2] + 0.587 * p[1] + 0.114 * p[0]; }
+
+  bool sample(double x, double y, double& e) const {
+    if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+    const double fx = x - x0, fy = y - y0;
+    const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
+    const std::uint8_t* r1 = r0 + bgr.stride;
+    const double e00 = luma(r0), e01 = luma(r0 + 3), e10 = luma(r1), e11 = luma(r1 + 3);
+    const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
+    e = top + fy * (bot - top);
+    return true;
+  }
+};
+
+struct BgrSignal {
+  BgrView bgr;
+
+  static double excess(const std::uint8_t* p) { return 0.701 * p[2] - 0.587 * p[1] - 0.114 * p[0]; }
+
+  bool sample(double x, double y, double& e) const {
+    if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+    const double fx = x - x0, fy = y - y0;
+    const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
+    const std::uint8_t* r1 = r0 + bgr.stride;
+    const double e00 = excess(r0), e01 = excess(r0 + 3), e10 = excess(r1), e11 = excess(r1 + 3);
+    const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
+    e = top + fy * (bot - top);
+    return true;
+  }
+};
+
+}  // namespace cdpr::vision::detail

@@ -1,0 +1,197 @@
+#include "cdpr/io/lcm_bus.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cdpr/command_ack_t.hpp>
+#include <cdpr/command_t.hpp>
+#include <cdpr/health_t.hpp>
+#include <cdpr/state_t.hpp>
+
+#include <chrono>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace cdpr::io {
+namespace {
+
+cdpr::state_t sample_state() {
+  cdpr::state_t s;
+  s.utime = 123456789;
+  s.sequence = 42;
+  s.mode = "moving";
+  s.fault = "";
+  s.commanded = {470.5, 450.25};
+  s.planned = {470.0, 450.0};
+  s.measured = {470.4, 450.3};
+  s.measured_valid = true;
+  s.measured_sigma_mm[0] = 0.05;
+  s.measured_sigma_mm[1] = 0.06;
+  s.measurement_age_s = 0.045;
+  s.correction = {0.5, 0.25};
+  s.cable_count = 4;
+  s.cable_length_mm = {650.1, 650.2, 650.3, 650.4};
+  s.target_steps = {1000, -2000, 3000, -4000};
+  s.reported_steps = {999, -1999, 2999, -3999};
+  s.reported_valid = true;
+  s.loop_time_s = 0.0001;
+  return s;
+}
+
+cdpr::command_t sample_command() {
+  cdpr::command_t c;
+  c.utime = 1;
+  c.id = 77;
+  c.name = "circle";
+  c.arg_count = 3;
+  c.args = {470, 450, 50};
+  c.text = "";
+  return c;
+}
+
+std::vector<std::uint8_t> encode(const auto& msg) {
+  std::vector<std::uint8_t> buf(static_cast<std::size_t>(msg.getEncodedSize()));
+  EXPECT_EQ(msg.encode(buf.data(), 0, static_cast<int>(buf.size())), static_cast<int>(buf.size()));
+  return buf;
+}
+
+TEST(LcmUrl, CommandLineThenEnvironmentThenConfig) {
+  EXPECT_EQ(select_lcm_url("memq://", "udpm://1.2.3.4:5", "udpm://cfg"), "memq://");
+  EXPECT_EQ(select_lcm_url("", "udpm://239.255.76.67:7668?ttl=0", "udpm://cfg"), "udpm://239.255.76.67:7668?ttl=0");
+  EXPECT_EQ(select_lcm_url("", "", "udpm://cfg"), "udpm://cfg");  // set but empty = not set
+  EXPECT_EQ(select_lcm_url("", nullptr, "udpm://cfg"), "udpm://cfg");
+}
+
+TEST(LcmMessages, StateRoundTripsFieldByField) {
+  const auto buf = encode(sample_state());
+  auto d = decode_message<cdpr::state_t>(buf);
+  ASSERT_TRUE(d) << d.error().message;
+  EXPECT_EQ(d->mode, "moving");
+  EXPECT_EQ(d->cable_count, 4);
+  EXPECT_EQ(d->target_steps[3], -4000);
+  EXPECT_DOUBLE_EQ(d->cable_length_mm[2], 650.3);
+  EXPECT_DOUBLE_EQ(d->commanded.x_mm, 470.5);
+  EXPECT_DOUBLE_EQ(d->measured_sigma_mm[1], 0.06);
+}
+
+TEST(LcmMessages, MalformedMessagesAreErrorsNotCrashes) {
+  const auto good = encode(sample_command());
+  ASSERT_TRUE(decode_message<cdpr::command_t>(good));
+
+  // Truncated at every length.
+  for (std::size_t n = 0; n < good.size(); ++n) {
+    auto r = decode_message<cdpr::command_t>(std::span(good.data(), n));
+    EXPECT_FALSE(r) << "truncated to " << n;
+  }
+  // Wrong type: a state_t is not a command_t (fingerprint).
+  auto wrong = decode_message<cdpr::command_t>(encode(sample_state()));
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.error().message.find("command_t"), std::string::npos);
+  // Trailing bytes.
+  auto longer = good;
+  longer.push_back(0);
+  EXPECT_FALSE(decode_message<cdpr::command_t>(longer));
+
+  // A huge array count must not allocate gigabytes: arg_count sits after hash, utime, id, name.
+  const std::size_t count_at = 8 + 8 + 8 + 4 + std::strlen("circle") + 1;
+  for (std::uint32_t bad : {0x7fffffffu, 0x80000000u, 0xffffffffu, 1000u}) {
+    auto m = good;
+    m[count_at] = static_cast<std::uint8_t>(bad >> 24);
+    m[count_at + 1] = static_cast<std::uint8_t>(bad >> 16);
+    m[count_at + 2] = static_cast<std::uint8_t>(bad >> 8);
+    m[count_at + 3] = static_cast<std::uint8_t>(bad);
+    auto r = decode_message<cdpr::command_t>(m);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("malformed"), std::string::npos);
+  }
+  // Corrupt string lengths (0, negative, too long) in a type without a pre-check.
+  const auto ack = encode(cdpr::command_ack_t{1, 2, "home", true, false, false, "x"});
+  const std::size_t name_at = 8 + 8 + 8;
+  for (std::uint32_t bad : {0u, 0xfffffffbu, 0x7fffffffu}) {
+    auto m = ack;
+    for (int i = 0; i < 4; ++i) m[name_at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(bad >> (24 - 8 * i));
+    EXPECT_FALSE(decode_message<cdpr::command_ack_t>(m)) << bad;
+  }
+  // Random bytes, and random corruption of a valid message (seeded).
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> byte(0, 255);
+  for (int i = 0; i < 2000; ++i) {
+    std::vector<std::uint8_t> g(static_cast<std::size_t>(rng() % 200));
+    for (auto& b : g) b = static_cast<std::uint8_t>(byte(rng));
+    (void)decode_message<cdpr::command_t>(g);
+    (void)decode_message<cdpr::health_t>(g);
+    auto m = good;
+    m[8 + rng() % (m.size() - 8)] = static_cast<std::uint8_t>(byte(rng));
+    (void)decode_message<cdpr::command_t>(m);
+  }
+}
+
+TEST(MemoryBus, DeliversToMatchingSubscribersAndRecords) {
+  MemoryBus bus;
+  int state = 0, all = 0;
+  ASSERT_TRUE(bus.subscribe("CDPR_STATE", [&](std::string_view ch, std::span<const std::uint8_t> d) {
+    EXPECT_EQ(ch, "CDPR_STATE");
+    EXPECT_TRUE(decode_message<cdpr::state_t>(d));
+    ++state;
+  }));
+  ASSERT_TRUE(bus.subscribe("CDPR_.*", [&](std::string_view, std::span<const std::uint8_t>) { ++all; }));
+  EXPECT_FALSE(bus.subscribe("(", [](std::string_view, std::span<const std::uint8_t>) {}));
+  std::vector<std::uint8_t> scratch;
+  ASSERT_TRUE(publish_message(bus, "CDPR_STATE", sample_state(), scratch));
+  ASSERT_TRUE(publish_message(bus, "CDPR_COMMAND", sample_command(), scratch));
+  ASSERT_TRUE(publish_message(bus, "OTHER", sample_command(), scratch));
+  auto n = bus.handle(0);
+  ASSERT_TRUE(n);
+  EXPECT_EQ(*n, 3);
+  EXPECT_EQ(state, 1);
+  EXPECT_EQ(all, 2);
+  EXPECT_EQ(bus.published().size(), 3u);
+  bus.fail_next_publish("link down");
+  auto f = publish_message(bus, "CDPR_STATE", sample_state(), scratch);
+  ASSERT_FALSE(f);
+  EXPECT_EQ(f.error().message, "link down");
+}
+
+// Sends through real LCM and receives it back through the same provider.
+void round_trip(const std::string& url) {
+  auto bus = open_lcm_bus(url);
+  ASSERT_TRUE(bus) << bus.error().message;
+  std::vector<cdpr::state_t> got;
+  ASSERT_TRUE((*bus)->subscribe("CDPR_TEST_STATE", [&](std::string_view, std::span<const std::uint8_t> d) {
+    auto m = decode_message<cdpr::state_t>(d);
+    ASSERT_TRUE(m) << m.error().message;
+    got.push_back(*m);
+  }));
+  std::vector<std::uint8_t> scratch;
+  cdpr::state_t s = sample_state();
+  for (int i = 0; i < 5; ++i) {
+    s.sequence = i;
+    ASSERT_TRUE(publish_message(**bus, "CDPR_TEST_STATE", s, scratch));
+  }
+  // Bounded wait for delivery: the assertion is on content, the deadline only prevents a hang.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (got.size() < 5 && std::chrono::steady_clock::now() < deadline) {
+    ASSERT_TRUE((*bus)->handle(0.2));
+  }
+  ASSERT_EQ(got.size(), 5u);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(got[static_cast<std::size_t>(i)].sequence, i);
+  EXPECT_EQ(got[4].mode, "moving");
+  EXPECT_EQ(got[4].reported_steps[1], -1999);
+}
+
+TEST(LcmBus, RoundTripMemq) { round_trip("memq://"); }
+
+TEST(LcmBus, RoundTripUdpmLoopbackTtl0) {
+  // Own port so concurrent test runs and a running daemon on the default port do not mix.
+  round_trip("udpm://239.255.76.67:7613?ttl=0");
+}
+
+TEST(LcmBus, BadUrlIsAnError) {
+  auto bus = open_lcm_bus("nosuchprovider://x");
+  ASSERT_FALSE(bus);
+  EXPECT_NE(bus.error().message.find("nosuchprovider://x"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cdpr::io

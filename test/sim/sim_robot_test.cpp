@@ -1,0 +1,100 @@
+// The simulated robot: a hidden true geometry turns motor steps into the true pose; consistent
+// lengths give the FK pose (sagging by F/k), paying a cable out too far makes it slack.
+#include <gtest/gtest.h>
+
+#include "cdpr/core/config.hpp"
+#include "cdpr/sim/sim_robot.hpp"
+
+namespace cdpr {
+namespace {
+
+const char* kBase = R"(robot:
+  anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
+  external_force_N: [0, 0]
+)";
+
+TEST(SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
+  const Config cfg = parse_config(kBase, "t.yaml");
+  auto sim = SimRobot::create(cfg);
+  ASSERT_TRUE(sim);
+  const Eigen::Vector2d target(520.0, 380.0);
+  const MotorSteps steps = sim->nominal().steps_for_pose(target);
+  const SimRobotPose p = sim->pose_for_steps(steps);
+  EXPECT_TRUE(p.supported);
+  EXPECT_NEAR((p.pose_mm - target).norm(), 0.0, 0.02);  // within a step's worth
+}
+
+TEST(SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
+  const Config cfg = parse_config(std::string(kBase) + R"(sim:
+  true_geometry:
+    anchor_offsets_mm: [[2, -1], [-3, 2], [1, 3], [-2, -2]]
+    effective_diameter_mm: [70.2, 68.9, 69.9, 70.4]
+    zero_length_error_mm: [0.5, -0.4, 0.3, -0.2]
+)", "t.yaml");
+  auto sim = SimRobot::create(cfg);
+  ASSERT_TRUE(sim);
+  EXPECT_NEAR(sim->truth().robot().anchors_mm[1].x(), 937.0, 1e-12);
+  EXPECT_NE(sim->truth().steps_per_mm(0), sim->nominal().steps_per_mm(0));
+  const Eigen::Vector2d target(400.0, 600.0);
+  const MotorSteps steps = sim->nominal().steps_for_pose(target);
+  const SimRobotPose p = sim->pose_for_steps(steps);
+  const double err = (p.pose_mm - target).norm();
+  EXPECT_GT(err, 0.5);   // the nominal model is wrong by millimetres ...
+  EXPECT_LT(err, 30.0);  // ... not by a different robot
+  // Paid-out lengths follow the true drums.
+  const CableLengths paid = sim->paid_out_mm(steps);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(paid[i], sim->truth().length_at_zero_steps_mm()[i] +
+                             static_cast<double>(steps[static_cast<std::size_t>(i)]) / sim->truth().steps_per_mm(i),
+                1e-9);
+  }
+}
+
+TEST(SimRobot, GravitySagsByForceOverStiffness) {
+  const Config cfg = parse_config(R"(robot:
+  anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
+  external_force_N: [0, 10]
+sim:
+  true_geometry: {cable_stiffness_N_per_mm: 100}
+)", "t.yaml");
+  auto sim = SimRobot::create(cfg);
+  ASSERT_TRUE(sim);
+  const Eigen::Vector2d target(470.0, 450.0);
+  const SimRobotPose p = sim->pose_for_steps(sim->nominal().steps_for_pose(target));
+  EXPECT_TRUE(p.supported);
+  EXPECT_GT(p.pose_mm.y(), target.y());         // pulled down
+  EXPECT_LT(p.pose_mm.y() - target.y(), 0.5);   // by about F/k spread over the cables
+  EXPECT_NEAR(p.pose_mm.x(), target.x(), 0.05);
+}
+
+TEST(SimRobot, CablePaidOutTooFarGoesSlack) {
+  const Config cfg = parse_config(kBase, "t.yaml");
+  auto sim = SimRobot::create(cfg);
+  ASSERT_TRUE(sim);
+  const Eigen::Vector2d target(470.0, 450.0);
+  MotorSteps steps = sim->nominal().steps_for_pose(target);
+  steps[2] += static_cast<std::int64_t>(5.0 * sim->nominal().steps_per_mm(2));  // 5 mm extra on cable 3
+  const SimRobotPose p = sim->pose_for_steps(steps);
+  EXPECT_GT(p.slack_mm[2], 1.0);
+  EXPECT_EQ(p.tension_N[2], 0.0);
+  EXPECT_LE(p.taut_cables, 3);
+  EXPECT_NEAR((p.pose_mm - target).norm(), 0.0, 0.05);  // the other three still place the platform
+}
+
+TEST(SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
+  const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
+  auto sim = SimRobot::create(cfg);
+  ASSERT_TRUE(sim);
+  double max_offset = 0;
+  for (int i = 0; i < 4; ++i) {
+    max_offset = std::max(max_offset, (sim->truth().robot().anchors_mm[i] - sim->nominal().robot().anchors_mm[i]).norm());
+    const double ratio = sim->truth().steps_per_mm(i) / sim->nominal().steps_per_mm(i);
+    EXPECT_GT(std::abs(ratio - 1.0), 0.005);  // diameters off by about 1-2 %
+    EXPECT_LT(std::abs(ratio - 1.0), 0.03);
+  }
+  EXPECT_GT(max_offset, 1.0);
+  EXPECT_LT(max_offset, 10.0);
+}
+
+}  // namespace
+}  // namespace cdpr
