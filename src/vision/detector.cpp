@@ -101,11 +101,17 @@ struct LandmarkDetector::Impl {
     if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only)) return false;
     if (!cfg.refine_luma) {
       f = first;
-      return true;
+    } else {
+      refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f);
     }
-    refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f);
+    if (square_model) constrain_to_square(f, square_sx, square_sy, square_pp, camp());
     return true;
   }
+
+  // Fronto-parallel measurement modes see every landmark as a square (see constrain_to_square).
+  bool square_model = false;
+  double square_sx = 1, square_sy = 1;
+  Point2 square_pp{0, 0};
 
   template <class Signal, class Luma, class Build>
   void run(const Signal& sig, const Luma& luma, int width, int height, Build build) {
@@ -337,6 +343,16 @@ Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::
     impl->mode = nf < 2 ? Mode::Scale : intrinsics ? Mode::Pose : nf >= 4 ? Mode::Homography : Mode::Similarity;
   } else {
     return fail("vision.measurement: unknown mode '" + m + "'");
+  }
+  if (impl->mode == Mode::Similarity || (impl->mode == Mode::Pose && nf < 4)) {
+    impl->square_model = true;
+    if (intrinsics && impl->mode == Mode::Pose) {
+      // Square pixels: the same rescaling to the mean focal length as measure() applies.
+      const double f = 0.5 * (intrinsics->fx + intrinsics->fy);
+      impl->square_sx = f / intrinsics->fx;
+      impl->square_sy = f / intrinsics->fy;
+      impl->square_pp = {intrinsics->cx, intrinsics->cy};
+    }
   }
   impl->blobs.set_threshold(cfg.excess_red_threshold);
   impl->result.landmarks.reserve(nf + 1);

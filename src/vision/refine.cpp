@@ -10,7 +10,8 @@ namespace cdpr::vision::detail {
 namespace {
 
 constexpr double kStepAcross = 0.5;    // profile sample spacing, px
-constexpr double kMinContrast = 20.0;  // signal units (excess red or luma) between inside and outside
+constexpr double kMinContrast = 20.0;  // excess red units between inside and outside
+constexpr double kMinLumaContrast = 8.0;  // EXPERIMENT
 constexpr int kMinInliers = 8;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
 
@@ -142,7 +143,7 @@ bool locate_edge(const double* e, int K, double R, double in, double out, double
 
 template <class Signal>
 bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, double half_window, double level_reach,
-              double step_along,
+              double step_along, double min_contrast,
               const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out) {
   const int K = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
   out.samples = 0;
@@ -185,7 +186,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       const double t = s.prof_t[j];
       const double in = ia + ib * t, outv = oa + ob * t;
       const double contrast = in - outv;
-      if (!(std::abs(contrast) > kMinContrast)) continue;
+      if (!(std::abs(contrast) > min_contrast)) continue;
       // A profile whose own levels disagree with the side's is crossed by something: skip it.
       if (std::abs(s.prof_in[j] - in) > 0.35 * contrast || std::abs(s.prof_out[j] - outv) > 0.35 * contrast) continue;
       const double* e = s.prof.data() + j * static_cast<std::size_t>(K);
@@ -266,7 +267,7 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
   out = first;
   SquareFit second;
   std::array<Line, 4> lines;
-  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, 1.0, cam, scratch, lines, second)) return;
+  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, 1.0, kMinLumaContrast, cam, scratch, lines, second)) return;
   std::array<Line, 4> merged;
   for (std::size_t k = 0; k < 4; ++k) {
     Line b = lines[k];
@@ -274,7 +275,8 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     if (a.nx * b.nx + a.ny * b.ny < 0) b = {-b.nx, -b.ny, -b.c};
     // Two independent measurements of one line: inverse-variance weights.
     const double wa = 1 / std::max(first.line_sigma_px[k] * first.line_sigma_px[k], 1e-8);
-    const double wb = 1 / std::max(second.line_sigma_px[k] * second.line_sigma_px[k], 1e-8);
+    const double wb0 = 1 / std::max(second.line_sigma_px[k] * second.line_sigma_px[k], 1e-8);
+    const double wb = 0.001 * wa; (void)wb0; // EXPERIMENT
     double nx = wa * a.nx + wb * b.nx, ny = wa * a.ny + wb * b.ny;
     const double norm = std::hypot(nx, ny);
     nx /= norm;
@@ -302,7 +304,7 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
   const double level_reach[2] = {window_px + 6, window_px + 1};
   const double steps[2] = {2.0, 1.0};
   for (int pass = fine_only ? 1 : 0; pass < 2; ++pass) {
-    if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], cam, scratch, lines, out)) {
+    if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, cam, scratch, lines, out)) {
       return false;
     }
     if (!finish_geometry(lines, cam, out)) return false;

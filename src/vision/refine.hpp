@@ -59,4 +59,14 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
 /// Intersection of two lines (false if parallel).
 bool intersect(const Line& a, const Line& b, Point2& p);
 
+/// Corners, centre and side statistics of `out` from four lines (ideal image).
+bool finish_geometry(const std::array<Line, 4>& lines, const CameraIntrinsics* cam, SquareFit& out);
+
+/// Fronto-parallel measurement (similarity, or pose with fewer than four fixed landmarks): the
+/// image of a square is a square, so its four lines share one angle and one side length. Refits
+/// the lines under that constraint (4 parameters instead of 8), weighted by each line's offset
+/// variance, in square-pixel coordinates (ideal x scaled by `sx`, y by `sy` about `pp`). Noise
+/// then averages over all four sides. Leaves `fit` unchanged if the result is degenerate.
+void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const CameraIntrinsics* cam);
+
 }  // namespace cdpr::vision::detail

@@ -203,10 +203,6 @@ TEST(Controller, HomingReachesHomeAndReportsIterations) {
   for (int i = 0; i < 50; ++i) rig.step();  // camera warms up
   ASSERT_TRUE(rig.send(1, "home").accepted);
   EXPECT_EQ(rig.ctl->status().mode, Mode::homing);
-  for (int i = 0; i < 3000 && getenv("DBG"); ++i) {
-    rig.step();
-    if (i % 100 == 0) std::printf("t=%.3f mode=%s loop=%s it=%d moves=%d gen=%lu cmd=%.3f,%.3f\n", rig.now, to_string(rig.ctl->status().mode), to_string(rig.ctl->motion().state()), rig.ctl->status().homing.iterations, rig.board.moves, (unsigned long)rig.ctl->status().measurement_generation, rig.ctl->status().commanded_mm.x(), rig.ctl->status().commanded_mm.y());
-  }
   ASSERT_TRUE(rig.run_until_finished(1)) << to_string(rig.ctl->status().mode) << " " << rig.ctl->status().fault_reason
                                           << " " << rig.ctl->status().finished_reason;
   const ControllerStatus& s = rig.ctl->status();
@@ -218,6 +214,9 @@ TEST(Controller, HomingReachesHomeAndReportsIterations) {
   EXPECT_GT(s.homing.error_mm[0], 1.0);
   EXPECT_LE(s.homing.error_mm[static_cast<std::size_t>(s.homing.iterations - 1)], rig.cfg.servo.homing_tolerance_mm);
   EXPECT_LT((rig.true_pose() - rig.nominal.home_mm()).norm(), 0.15);
+  std::printf("[ measured ] homing: %d iterations, errors", s.homing.iterations);
+  for (int i = 0; i < s.homing.iterations; ++i) std::printf(" %.3f", s.homing.error_mm[static_cast<std::size_t>(i)]);
+  std::printf(" mm; final true error %.3f mm\n", (rig.true_pose() - rig.nominal.home_mm()).norm());
 }
 
 TEST(Controller, VisualCorrectionShrinksPathError) {
@@ -232,11 +231,6 @@ TEST(Controller, VisualCorrectionShrinksPathError) {
     int n = 0;
     while (rig.ctl->status().finished_id != 1 && rig.now < 60) {
       rig.step();
-      if (getenv("DBG") && int(rig.now * 500) % 50 == 0) {
-        const auto& st = rig.ctl->status();
-        const Eigen::Vector2d tp = rig.true_pose();
-        std::printf("t=%.2f mode=%s plan=%.2f,%.2f cmd=%.2f,%.2f true=%.2f,%.2f corr=%.2f,%.2f\n", rig.now, to_string(st.mode), st.planned_mm.x(), st.planned_mm.y(), st.commanded_mm.x(), st.commanded_mm.y(), tp.x(), tp.y(), st.correction_mm.x(), st.correction_mm.y());
-      }
       if (rig.ctl->status().mode == Mode::moving) {
         const Eigen::Vector2d p = rig.true_pose();
         sq += std::pow(std::abs((p - Eigen::Vector2d(470, 450)).norm() - 50.0), 2);
@@ -244,11 +238,12 @@ TEST(Controller, VisualCorrectionShrinksPathError) {
       }
     }
     EXPECT_TRUE(rig.ctl->status().finished_ok) << rig.ctl->status().finished_reason;
-    if (getenv("DBG")) std::printf("corr %.3f %.3f age %.3f valid %d\n", rig.ctl->status().correction_mm.x(), rig.ctl->status().correction_mm.y(), rig.ctl->status().measurement_age_s, rig.ctl->status().measured_valid);
     return std::sqrt(sq / std::max(n, 1));
   };
   const double open_loop = path_error(false);
   const double closed = path_error(true);
+  std::printf("[ measured ] 100 mm circle, radius error RMS: open loop %.3f mm, visual correction %.3f mm\n",
+              open_loop, closed);
   EXPECT_GT(open_loop, 2.0);
   EXPECT_LT(closed, open_loop / 2) << "open " << open_loop << " closed " << closed;
 }
@@ -336,6 +331,8 @@ TEST(Controller, CalibrationInTheLoopAppliesAModelThatHomesFaster) {
       calibrated_max = std::max(calibrated_max, land(m));
     }
   }
+  std::printf("[ measured ] landing error over a 6x6 grid: nominal model %.3f mm, calibrated %.3f mm (max)\n",
+              nominal_max, calibrated_max);
   EXPECT_GT(nominal_max, 3.0);
   EXPECT_LT(calibrated_max, 0.3);
   ASSERT_TRUE(rig.send(3, "home").accepted);
@@ -344,6 +341,8 @@ TEST(Controller, CalibrationInTheLoopAppliesAModelThatHomesFaster) {
   EXPECT_LE(rig.ctl->status().homing.iterations, 2);
   EXPECT_LE(rig.ctl->status().homing.iterations, before);
   EXPECT_LT((rig.true_pose() - rig.nominal.home_mm()).norm(), 0.15);
+  std::printf("[ measured ] homing iterations before calibration %d, after %d\n", before,
+              rig.ctl->status().homing.iterations);
 }
 
 }  // namespace

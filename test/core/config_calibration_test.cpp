@@ -2,20 +2,13 @@
 #include <gtest/gtest.h>
 
 #include "cdpr/core/config.hpp"
+#include "config_errors.hpp"
 
 namespace cdpr {
 namespace {
 
-const std::string kRobot = "robot:\n  anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]\n";
-
-std::string error_of(const std::string& section) {
-  try {
-    parse_config(kRobot + section, "c.yaml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+const std::string kRobot = test::kMinimalConfig;
+std::string error_of(const std::string& section) { return test::config_error(kRobot + section, "c.yaml"); }
 
 TEST(ConfigCalibration, DefaultsAndDocumentedFile) {
   const Config c = parse_config(kRobot, "c.yaml");

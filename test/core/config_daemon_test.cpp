@@ -5,22 +5,13 @@
 #include <string>
 
 #include "cdpr/core/config.hpp"
+#include "config_errors.hpp"
 
 namespace cdpr {
 namespace {
 
-const char* kMinimal = R"(robot:
-  anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
-)";
-
-std::string error_of(const std::string& extra) {
-  try {
-    parse_config(std::string(kMinimal) + extra, "t.yaml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+const std::string kMinimal = test::kMinimalConfig;
+std::string error_of(const std::string& extra) { return test::config_error(kMinimal + extra, "t.yaml"); }
 
 TEST(ConfigDaemon, DefaultsAndDocumentedFiles) {
   const Config m = parse_config(kMinimal, "m.yaml");

@@ -6,22 +6,13 @@
 #include <string>
 
 #include "cdpr/core/config.hpp"
+#include "config_errors.hpp"
 
 namespace cdpr {
 namespace {
 
-const char* kMinimal = R"(robot:
-  anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
-)";
-
-std::string error_of(const std::string& yaml) {
-  try {
-    parse_config(yaml, "test.yaml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+const std::string kMinimal = test::kMinimalConfig;
+std::string error_of(const std::string& yaml) { return test::config_error(yaml, "test.yaml"); }
 
 TEST(Config, DefaultFileLoadsWithDocumentedValues) {
   const Config c = load_config(CDPR_SOURCE_DIR "/config/default.yaml");
@@ -47,40 +38,40 @@ TEST(Config, MinimalConfigGetsDesignDefaults) {
 }
 
 TEST(Config, UnknownKeyNamesFileLineAndPath) {
-  EXPECT_EQ(error_of(std::string(kMinimal) + "drives:\n  microstep: 8\n"),
+  EXPECT_EQ(error_of(kMinimal + "drives:\n  microstep: 8\n"),
             "test.yaml:4: drives.microstep: unknown key");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "colour: red\n"), "test.yaml:3: colour: unknown key");
+  EXPECT_EQ(error_of(kMinimal + "colour: red\n"), "test.yaml:3: colour: unknown key");
 }
 
 TEST(Config, WrongTypeIsAnError) {
-  EXPECT_EQ(error_of(std::string(kMinimal) + "drives:\n  microsteps: sixteen\n"),
+  EXPECT_EQ(error_of(kMinimal + "drives:\n  microsteps: sixteen\n"),
             "test.yaml:4: drives.microsteps: expected an integer, got 'sixteen'");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "drives:\n  microsteps: 2.5\n"),
+  EXPECT_EQ(error_of(kMinimal + "drives:\n  microsteps: 2.5\n"),
             "test.yaml:4: drives.microsteps: expected an integer, got '2.5'");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "drives:\n  gear_ratio: [1, 2]\n"),
+  EXPECT_EQ(error_of(kMinimal + "drives:\n  gear_ratio: [1, 2]\n"),
             "test.yaml:4: drives.gear_ratio: expected a number, got a list");
   EXPECT_EQ(error_of("robot:\n  anchors_mm: [[0, 0], [940, 0], [940, 900]]\n"),
             "test.yaml:2: robot.anchors_mm: expected a list of 4 values");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "robot2: 3\nvision: 5\n"), "test.yaml:4: vision: expected a map of keys, got '5'");
+  EXPECT_EQ(error_of(kMinimal + "robot2: 3\nvision: 5\n"), "test.yaml:4: vision: expected a map of keys, got '5'");
 }
 
 TEST(Config, OutOfRangeIsAnError) {
-  EXPECT_EQ(error_of(std::string(kMinimal) + "drives:\n  microsteps: 0\n"),
+  EXPECT_EQ(error_of(kMinimal + "drives:\n  microsteps: 0\n"),
             "test.yaml:4: drives.microsteps: value 0 is out of range [1, 256]");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "drives:\n  direction: [1, 0, 1, 1]\n"),
+  EXPECT_EQ(error_of(kMinimal + "drives:\n  direction: [1, 0, 1, 1]\n"),
             "test.yaml:4: drives.direction: each direction must be +1 or -1");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "  pulley_radius_mm: -1\n"),
+  EXPECT_EQ(error_of(kMinimal + "  pulley_radius_mm: -1\n"),
             "test.yaml:3: robot.pulley_radius_mm: value -1 is out of range [0, 500]");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "  tension_min_N: 50\n  tension_max_N: 10\n"),
+  EXPECT_EQ(error_of(kMinimal + "  tension_min_N: 50\n  tension_max_N: 10\n"),
             "test.yaml:4: robot.tension_max_N: tension_max_N must exceed tension_min_N");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "vision:\n  measurement: magic\n"),
+  EXPECT_EQ(error_of(kMinimal + "vision:\n  measurement: magic\n"),
             "test.yaml:4: vision.measurement: expected one of scale, similarity, homography, pose, auto; got 'magic'");
 }
 
 TEST(Config, MissingRequiredIsAnError) {
   EXPECT_EQ(error_of("drives:\n  microsteps: 8\n"), "test.yaml:1: robot: required section is missing");
   EXPECT_EQ(error_of("robot:\n  home_mm: [1, 2]\n"), "test.yaml:2: robot.anchors_mm: required key is missing");
-  EXPECT_EQ(error_of(std::string(kMinimal) + "vision:\n  fixed_landmarks:\n    - {name: a, size_mm: 80}\n"),
+  EXPECT_EQ(error_of(kMinimal + "vision:\n  fixed_landmarks:\n    - {name: a, size_mm: 80}\n"),
             "test.yaml:5: vision.fixed_landmarks[0].center_mm: required key is missing");
 }
 

@@ -1,0 +1,64 @@
+// The four lines of a fronto-parallel square constrained to one angle and one side length.
+#include <algorithm>
+#include <cmath>
+
+#include "refine.hpp"
+
+namespace cdpr::vision::detail {
+
+void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const CameraIntrinsics* cam) {
+  constexpr double kHalfPi = 1.5707963267948966;
+  auto to_q = [&](Point2 p) { return Point2{pp.x + sx * (p.x - pp.x), pp.y + sy * (p.y - pp.y)}; };
+  // Corners in square-pixel space; side k runs from corner k to corner k + 1.
+  std::array<Point2, 4> cq;
+  for (std::size_t k = 0; k < 4; ++k) cq[k] = to_q(fit.corners_ideal[k]);
+  std::array<double, 4> w{};
+  double phi0 = 0, sw = 0, dsum = 0;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const double s = fit.line_sigma_px[k];
+    w[k] = 1 / std::max(s * s, 1e-8);
+    w[k] = 1;  // EXPERIMENT
+    // Outward normal of side k from its corners (TL, TR, BR, BL on screen: outward = (dy, -dx)).
+    const Point2 a = cq[k], b = cq[(k + 1) % 4];
+    const double phi = std::atan2(-(b.x - a.x), b.y - a.y) - static_cast<double>(k) * kHalfPi;
+    if (k == 0) phi0 = phi;
+    const double d = std::remainder(phi - phi0, 2 * kHalfPi * 2);
+    dsum += w[k] * d;
+    sw += w[k];
+  }
+  const double theta = phi0 + dsum / sw;  // outward normal angle of the top side
+  // Offsets of the sides at their midpoints along the common normals; then o (centre) and h
+  // (half side) from c_k = n_k . o + h by weighted least squares in (a, b, h) with
+  // a = n0 . o, b = n1 . o: c0 = a + h, c1 = b + h, c2 = -a + h, c3 = -b + h.
+  std::array<Point2, 4> n;
+  std::array<double, 4> c{};
+  for (std::size_t k = 0; k < 4; ++k) {
+    const double ang = theta + static_cast<double>(k) * kHalfPi;
+    n[k] = {std::cos(ang), std::sin(ang)};
+    const Point2 m{0.5 * (cq[k].x + cq[(k + 1) % 4].x), 0.5 * (cq[k].y + cq[(k + 1) % 4].y)};
+    c[k] = n[k].x * m.x + n[k].y * m.y;
+  }
+  // Normal equations (symmetric 3x3) of rows [1 0 1] [0 1 1] [-1 0 1] [0 -1 1].
+  const double A00 = w[0] + w[2], A11 = w[1] + w[3], A22 = w[0] + w[1] + w[2] + w[3];
+  const double A02 = w[0] - w[2], A12 = w[1] - w[3];
+  const double b0 = w[0] * c[0] - w[2] * c[2], b1 = w[1] * c[1] - w[3] * c[3];
+  const double b2 = w[0] * c[0] + w[1] * c[1] + w[2] * c[2] + w[3] * c[3];
+  // Eliminate a and b: h (A22 - A02^2/A00 - A12^2/A11) = b2 - A02 b0/A00 - A12 b1/A11.
+  const double den = A22 - A02 * A02 / A00 - A12 * A12 / A11;
+  if (!(std::abs(den) > 1e-12)) return;
+  const double h = (b2 - A02 * b0 / A00 - A12 * b1 / A11) / den;
+  const double av = (b0 - A02 * h) / A00, bv = (b1 - A12 * h) / A11;
+  const double off[4] = {av + h, bv + h, -av + h, -bv + h};
+  // Back to ideal pixels: the line n . q = off through q = S (p - pp) + pp.
+  std::array<Line, 4> lines;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const double nx = n[k].x * sx, ny = n[k].y * sy;
+    const double cc = off[k] - n[k].x * pp.x - n[k].y * pp.y + nx * pp.x + ny * pp.y;
+    const double norm = std::hypot(nx, ny);
+    lines[k] = {nx / norm, ny / norm, cc / norm};
+  }
+  SquareFit out = fit;
+  if (finish_geometry(lines, cam, out)) fit = out;
+}
+
+}  // namespace cdpr::vision::detail
