@@ -11,7 +11,19 @@ namespace {
 
 constexpr double kStepAcross = 0.5;    // profile sample spacing, px
 constexpr double kMinContrast = 20.0;  // excess red units between inside and outside
-constexpr double kMinLumaContrast = 8.0;  // EXPERIMENT
+// Luma steps are weak in dim light (red paper against a dark pulley: ~15 DN at half light).
+constexpr double kMinLumaContrast = 8.0;
+// Weight of the luma line against the chroma line of a side when merging. Each line's sigma from
+// its residual spread misses JPEG's errors, which are correlated along a side (8x8 blocks; Cr at
+// half resolution and quantised more coarsely), so inverse-variance weights trust chroma far too
+// much; measured on data/frames, luma 8 : chroma 1 is best (1:1 and inverse variance are worse).
+constexpr double kLumaWeight = 8.0;
+// ... but only where luma steps clearly: red paper against a background of about its own
+// brightness gives a luma step far smaller than the chroma one (green felt: 19 against 146), and
+// there luma's noise and anything dark crossing the edge outweigh chroma's coarseness. The luma
+// weight ramps in between these ratios of luma to chroma step (red on a dark pulley: ~0.31,
+// on the white platform: ~1).
+constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
 constexpr int kMinInliers = 8;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
 
@@ -96,34 +108,41 @@ void fit_trend(const std::vector<double>& t, const std::vector<double>& v, std::
   fit(a, b, std::max(3 * mad, 1.0));
 }
 
-// Integral over [lo, hi] of the piecewise-linear profile q_i = (e_i - out) / (in - out) sampled
-// at d_i = -R + i h.
-double integrate(const double* e, int K, double R, double in, double out, double lo, double hi) {
-  const double inv = 1.0 / (in - out);
-  double sum = 0;
-  const int i0 = std::max(0, static_cast<int>(std::floor((lo + R) / kStepAcross)));
-  const int i1 = std::min(K - 1, static_cast<int>(std::ceil((hi + R) / kStepAcross)));
-  for (int i = i0; i < i1; ++i) {
-    const double a = -R + i * kStepAcross, b = a + kStepAcross;
-    const double x0 = std::max(a, lo), x1 = std::min(b, hi);
-    if (x1 <= x0) continue;
-    const double qa = (e[i] - out) * inv, qb = (e[i + 1] - out) * inv;
-    const double v0 = qa + (qb - qa) * (x0 - a) / kStepAcross, v1 = qa + (qb - qa) * (x1 - a) / kStepAcross;
-    sum += 0.5 * (x1 - x0) * (v0 + v1);
+// Integral of the piecewise-linear profile e sampled at d_i = -R + i h, from prefix sums of its
+// trapezoids (P[i] = integral from -R to d_i): O(1) per window instead of a loop over samples.
+struct ProfileIntegral {
+  const double* e;
+  const double* P;
+  int K;
+  double R;
+  double at(double x) const {  // integral from -R to x, x in [-R, R]
+    const double u = (x + R) / kStepAcross;
+    const int i = std::clamp(static_cast<int>(u), 0, K - 2);
+    const double f = u - i;
+    return P[i] + kStepAcross * f * (e[i] + 0.5 * f * (e[i + 1] - e[i]));
   }
-  return sum;
-}
+  // Integral over [lo, hi] of q = (e - out) / (in - out).
+  double q_area(double lo, double hi, double in, double out) const {
+    return ((at(hi) - at(lo)) - out * (hi - lo)) / (in - out);
+  }
+};
 
 // Edge position along the profile: first the area over the whole profile, then the area over a
 // window of half width w re-centred on the estimate. For any symmetric blur the area over a
 // window centred on the edge is exactly w, so the fixed point is unbiased, while the noise of
 // samples far from the edge (texture, sensor noise) no longer enters.
 bool locate_edge(const double* e, int K, double R, double in, double out, double w, double& d) {
-  d = -R + integrate(e, K, R, in, out, -R, R);
+  constexpr int kMaxK = 128;  // edge_window_px <= 10: K <= 69
+  if (K > kMaxK) return false;
+  double P[kMaxK];
+  P[0] = 0;
+  for (int i = 1; i < K; ++i) P[i] = P[i - 1] + 0.5 * kStepAcross * (e[i - 1] + e[i]);
+  const ProfileIntegral I{e, P, K, R};
+  d = -R + I.q_area(-R, R, in, out);
   for (int it = 0; it < 3; ++it) {
     const double lo = d - w, hi = d + w;
     if (lo < -R || hi > R) return false;
-    d = lo + integrate(e, K, R, in, out, lo, hi);
+    d = lo + I.q_area(lo, hi, in, out);
   }
   if (!(d > -R + 1 && d < R - 1)) return false;
   // A clean blurred step is point-symmetric about its edge: q(d + x) + q(d - x) = 1. A cable or a
@@ -143,7 +162,7 @@ bool locate_edge(const double* e, int K, double R, double in, double out, double
 
 template <class Signal>
 bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, double half_window, double level_reach,
-              double step_along, double min_contrast,
+              double step_along, double min_contrast, bool sides_optional,
               const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out) {
   const int K = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
   out.samples = 0;
@@ -177,10 +196,18 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       s.prof_out[np] = (e[K - 1 - level_i] + e[K - 2 - level_i] + e[K - 3 - level_i]) / 3;
       ++np;
     }
-    if (np < static_cast<std::size_t>(kMinInliers)) return false;
+    // A side without a usable step: fatal for the primary signal; for luma (sides_optional) the
+    // side keeps its chroma line (contrast 0 gives it no weight in the merge).
+    out.contrast[k] = 0;
+    if (np < static_cast<std::size_t>(kMinInliers)) {
+      if (sides_optional) continue;
+      return false;
+    }
     double ia, ib, oa, ob;
     fit_trend(s.prof_t, s.prof_in, np, s.tmp, ia, ib);
     fit_trend(s.prof_t, s.prof_out, np, s.tmp, oa, ob);
+    const double t_mid = 0.5 * L;
+    out.contrast[k] = std::abs((ia + ib * t_mid) - (oa + ob * t_mid));
     std::size_t n = 0;
     for (std::size_t j = 0; j < np; ++j) {
       const double t = s.prof_t[j];
@@ -188,7 +215,9 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       const double contrast = in - outv;
       if (!(std::abs(contrast) > min_contrast)) continue;
       // A profile whose own levels disagree with the side's is crossed by something: skip it.
-      if (std::abs(s.prof_in[j] - in) > 0.35 * contrast || std::abs(s.prof_out[j] - outv) > 0.35 * contrast) continue;
+      // (The luma step is negative on a light background: compare with its magnitude.)
+      const double tol = 0.35 * std::abs(contrast);
+      if (std::abs(s.prof_in[j] - in) > tol || std::abs(s.prof_out[j] - outv) > tol) continue;
       const double* e = s.prof.data() + j * static_cast<std::size_t>(K);
       double d_edge;
       if (!locate_edge(e, K, R, in, outv, half_window, d_edge)) continue;
@@ -199,7 +228,11 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     out.samples += static_cast<int>(np);
     double sigma = 0;
     int inl = 0;
-    if (!fit_line_robust(s, n, lines[k], sigma, inl)) return false;
+    if (!fit_line_robust(s, n, lines[k], sigma, inl)) {
+      if (!sides_optional) return false;
+      out.contrast[k] = 0;
+      continue;
+    }
     // Keep the normal pointing outward (the TLS fit leaves its sign free).
     if (lines[k].nx * nx + lines[k].ny * ny < 0) {
       lines[k].nx = -lines[k].nx;
@@ -267,16 +300,17 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
   out = first;
   SquareFit second;
   std::array<Line, 4> lines;
-  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, 1.0, kMinLumaContrast, cam, scratch, lines, second)) return;
-  std::array<Line, 4> merged;
+  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, 1.0, kMinLumaContrast, true, cam, scratch, lines, second)) return;
+  std::array<Line, 4> merged = first.lines;
   for (std::size_t k = 0; k < 4; ++k) {
     Line b = lines[k];
     const Line& a = first.lines[k];
     if (a.nx * b.nx + a.ny * b.ny < 0) b = {-b.nx, -b.ny, -b.c};
-    // Two independent measurements of one line: inverse-variance weights.
-    const double wa = 1 / std::max(first.line_sigma_px[k] * first.line_sigma_px[k], 1e-8);
-    const double wb0 = 1 / std::max(second.line_sigma_px[k] * second.line_sigma_px[k], 1e-8);
-    const double wb = 0.001 * wa; (void)wb0; // EXPERIMENT
+    // Two measurements of one line, weighted by the signals' reliability (see kLumaWeight).
+    const double sa = first.line_sigma_px[k], sb = second.line_sigma_px[k];
+    const double ratio = second.contrast[k] / std::max(first.contrast[k], 1e-9);
+    const double wa = 1.0, wb = kLumaWeight * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
+    if (wb <= 0) continue;  // merged[k] = the chroma line
     double nx = wa * a.nx + wb * b.nx, ny = wa * a.ny + wb * b.ny;
     const double norm = std::hypot(nx, ny);
     nx /= norm;
@@ -286,7 +320,8 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     const double ca = nx * foot.x + ny * foot.y;
     const double cb = ca + (b.c - (b.nx * foot.x + b.ny * foot.y));
     merged[k] = {nx, ny, (wa * ca + wb * cb) / (wa + wb)};
-    out.line_sigma_px[k] = 1 / std::sqrt(wa + wb);
+    // Sigma of the weighted mean of two independent estimates.
+    out.line_sigma_px[k] = std::hypot(wa * sa, wb * sb) / (wa + wb);
   }
   if (!finish_geometry(merged, cam, out)) out = first;
 }
@@ -304,7 +339,7 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
   const double level_reach[2] = {window_px + 6, window_px + 1};
   const double steps[2] = {2.0, 1.0};
   for (int pass = fine_only ? 1 : 0; pass < 2; ++pass) {
-    if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, cam, scratch, lines, out)) {
+    if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, false, cam, scratch, lines, out)) {
       return false;
     }
     if (!finish_geometry(lines, cam, out)) return false;

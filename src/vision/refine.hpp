@@ -29,6 +29,7 @@ struct SquareFit {
   std::array<Line, 4> lines;               ///< the sides in the ideal image (top, right, bottom, left)
   std::array<double, 4> line_sigma_px{};  ///< 1-sigma of each line's offset
   double edge_sigma_px = 0;               ///< robust spread of edge samples about their lines
+  std::array<double, 4> contrast{};       ///< |inside - outside| level of each side, signal units
   double side_px = 0;                     ///< mean side (ideal image)
   double side_ratio = 0;                  ///< longest / shortest side
   int inliers = 0, samples = 0;
@@ -50,7 +51,7 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
                    const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only = false);
 
 /// Refines again on a second signal from `first`'s corners (e.g. full-resolution luma after
-/// chroma) and merges the two line sets side by side, weighted by their offsets' variances;
+/// chroma) and merges the two line sets side by side (luma weighted 8 : 1 where it steps clearly, see refine.cpp);
 /// `out` = first when the second signal has no usable edges.
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,

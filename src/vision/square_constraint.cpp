@@ -15,9 +15,10 @@ void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const 
   std::array<double, 4> w{};
   double phi0 = 0, sw = 0, dsum = 0;
   for (std::size_t k = 0; k < 4; ++k) {
-    const double s = fit.line_sigma_px[k];
-    w[k] = 1 / std::max(s * s, 1e-8);
-    w[k] = 1;  // EXPERIMENT
+    // Equal weights: the lines' sigmas from their residual spread miss JPEG's correlated errors
+    // (weighting by them was measured worse on data/frames); equal weights also keep the centre
+    // exactly where the four lines put it.
+    w[k] = 1;
     // Outward normal of side k from its corners (TL, TR, BR, BL on screen: outward = (dy, -dx)).
     const Point2 a = cq[k], b = cq[(k + 1) % 4];
     const double phi = std::atan2(-(b.x - a.x), b.y - a.y) - static_cast<double>(k) * kHalfPi;

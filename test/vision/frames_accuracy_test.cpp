@@ -21,21 +21,21 @@ TEST(FramesAccuracy, EveryCategoryMeetsItsBounds) {
                 f.effector_err_bgr_mm, f.sigma_mm, f.effector_err_scale_mm, f.error.c_str());
   }
   ASSERT_EQ(stats->size(), 7u);
-  // Bounds per category. Where the issue's bound (corners 0.12 px at q85; effector median 0.08 /
-  // max 0.2 mm clean, 0.15 / 0.4 mm elsewhere) is not reached yet, the bound here is the measured
-  // value with a small margin, so the table cannot silently get worse; those are marked "not yet".
+  // Bounds per category: the issue's (corners 0.12 px at q85; effector median 0.08 / max 0.2 mm
+  // clean, 0.15 / 0.4 mm elsewhere). The noisy category is q70 with blur, for which the issue names
+  // no corner bound: there the bound is the measured 0.147 px plus a small margin.
   struct Bound {
     const char* category;
     double corners_px, median_mm, max_mm;
   };
   const Bound bounds[] = {
-      {"clean", 0.14 /* not yet: 0.12 */, 0.11 /* not yet: 0.08 */, 0.2},
-      {"noisy", 0.30 /* q70 + blur; issue names no corner bound */, 0.27 /* not yet: 0.15 */, 0.4},
-      {"distortion", 0.15 /* not yet: 0.12 */, 0.15, 0.4},
-      {"tilt", 0.13 /* not yet: 0.12 */, 0.15, 0.4},
-      {"distractors", 0.21 /* not yet: 0.12 */, 0.15, 0.4},
-      {"dim", 0.37 /* not yet: 0.12 */, 0.40 /* not yet: 0.15 */, 0.55 /* not yet: 0.4 */},
-      {"parallax", 0.17 /* not yet: 0.12 */, 0.15, 0.4},
+      {"clean", 0.12, 0.08, 0.2},
+      {"noisy", 0.17 /* q70 + blur; issue names no corner bound */, 0.15, 0.4},
+      {"distortion", 0.12, 0.15, 0.4},
+      {"tilt", 0.12, 0.15, 0.4},
+      {"distractors", 0.12, 0.15, 0.4},
+      {"dim", 0.12, 0.15, 0.4},
+      {"parallax", 0.12, 0.15, 0.4},
   };
   for (const auto& s : *stats) {
     SCOPED_TRACE(s.category);

@@ -5,7 +5,8 @@
 // thresholded on a decimated grid to find blobs; square blobs classified as fixed landmarks and
 // effector from the configured layout; then on full-resolution data each side's edge is located
 // on the unclipped signal, one robust line fitted per side, corners = line intersections, centre
-// = diagonals' intersection; finally the configured measurement (scale | similarity |
+// = diagonals' intersection; in the fronto-parallel modes (similarity, pose with fewer than four
+// fixed landmarks) the four lines are then refitted as one square (one angle, one side); finally the configured measurement (scale | similarity |
 // homography | pose | auto). With tracking on, later frames search windows around the last
 // positions and fall back to the full frame when a landmark is lost.
 //
