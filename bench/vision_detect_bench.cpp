@@ -4,7 +4,7 @@
 //   project   - full-frame detection + sub-pixel refinement + measurement from YCbCr planes (the
 //               camera's MJPEG path), from BGR, and in tracking mode (YCbCr, windows only).
 // The frame is data/frames/clean_00.jpg (a recorded 4:2:0 JPEG): its native planes and its BGR
-// decode. Run: build-v2/bench/vision_detect_bench
+// decode. Run: build-v4/bench/vision_detect_bench
 #include <benchmark/benchmark.h>
 
 #include <cstdio>

@@ -98,16 +98,23 @@ struct LandmarkDetector::Impl {
   bool refine(const Signal& sig, const Luma& luma, const std::array<Point2, 4>& coarse, SquareFit& f,
               bool fine_only = false) {
     SquareFit first;
-    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only)) return false;
+    const double chroma_step = fine_only ? kChromaTrackStepPx : kChromaFullStepPx;
+    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only, chroma_step)) return false;
     if (!cfg.refine_luma) {
       f = first;
     } else {
-      refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f);
+      refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f, kLumaStepPx);
     }
     if (square_model) constrain_to_square(f, square_sx, square_sy, square_pp, camp());
     return true;
   }
 
+  // Spacing of the fine pass's profiles along a side, px. The chroma line gets weight 1 against
+  // luma's 8 where luma steps (refine.cpp), so sparse chroma profiles cost no accuracy on
+  // data/frames (every 2, 2.5, 3 or 4 px in tracking, 2 or 3 px full frame: all within the
+  // bounds, corner RMS within ~0.01 px of every px). Luma stays at every px: sparser luma is not
+  // robust there (every 1.5, 2 and 4 px break the dim/noisy bounds; 3 px passes by chance).
+  static constexpr double kChromaTrackStepPx = 3.0, kChromaFullStepPx = 2.0, kLumaStepPx = 1.0;
   // Fronto-parallel measurement modes see every landmark as a square (see constrain_to_square).
   bool square_model = false;
   double square_sx = 1, square_sy = 1;

@@ -66,7 +66,8 @@ double err_mm(const DetectionResult& r, Point2 truth) {
 
 }  // namespace
 
-Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_path, std::vector<FrameEval>* frames_out) {
+Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_path, std::vector<FrameEval>* frames_out,
+                                                      bool tracking) {
   std::ifstream in(truth_path);
   if (!in) return fail(truth_path + ": cannot open");
   const std::string dir = directory_of(truth_path);
@@ -115,7 +116,7 @@ Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_p
         if (!c) return fail(c.error().message);
         cam = *c;
       }
-      cfg.vision.tracking = false;  // independent frames
+      cfg.vision.tracking = tracking;  // else independent frames
       auto p = LandmarkDetector::create(cfg.vision, cam);
       if (!p) return fail(where + p.error().message);
       VisionConfig sc = cfg.vision;
@@ -132,14 +133,25 @@ Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_p
     if (bgr.empty()) return fail(path + ": cannot decode");
     const BgrView bv{bgr.data, bgr.cols, bgr.rows, static_cast<std::ptrdiff_t>(bgr.step), 3};
 
+    if (tracking) {
+      // First call: full frame, which arms the tracker; the second call is the one evaluated.
+      ctx.project->reset_tracking();
+      ctx.project->detect(planes->view());
+    }
     const DetectionResult& r = ctx.project->detect(planes->view());
+    const bool tracked_y = r.tracked;
     fe.mode = std::string(r.mode);
     if (!r.ok) fe.error = r.error;
     bool found_y = false, found_b = false;
     fe.corner_rms_px = compare(r, truth, found_y, fe.false_landmarks);
     fe.effector_err_mm = err_mm(r, eff_truth);
     fe.sigma_mm = r.has_effector ? std::hypot(r.effector.sigma_mm.x, r.effector.sigma_mm.y) : 0;
+    if (tracking) {
+      ctx.project->reset_tracking();
+      ctx.project->detect_bgr(bv);
+    }
     const DetectionResult& rb = ctx.project->detect_bgr(bv);
+    fe.tracked = tracked_y && rb.tracked;
     int extras_b = 0;
     fe.corner_rms_bgr_px = compare(rb, truth, found_b, extras_b);
     fe.effector_err_bgr_mm = err_mm(rb, eff_truth);
@@ -169,6 +181,7 @@ Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_p
       if (f.category != s.category) continue;
       ++s.frames;
       if (f.all_found) ++s.frames_all_found;
+      if (f.tracked) ++s.frames_tracked;
       s.false_landmarks += f.false_landmarks;
       c2 += f.corner_rms_px * f.corner_rms_px;
       cb2 += f.corner_rms_bgr_px * f.corner_rms_bgr_px;

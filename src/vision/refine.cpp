@@ -183,12 +183,15 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     for (double t = margin; t <= L - margin && np < max_profiles; t += step_along) {
       const double bx = a.x + ux * t, by = a.y + uy * t;
       double* e = s.prof.data() + np * static_cast<std::size_t>(K);
-      bool okp = true;
-      for (int i = 0; i < K && okp; ++i) {
+      // Both ends (padded by 1e-3 px against rounding) inside the signal's box: so is every sample
+      // between them, which are then read unchecked.
+      const double d_lo = -R - 1e-3, d_hi = -R + (K - 1) * kStepAcross + 1e-3;
+      double unused;
+      if (!sig.sample(bx + nx * d_lo, by + ny * d_lo, unused) || !sig.sample(bx + nx * d_hi, by + ny * d_hi, unused)) continue;
+      for (int i = 0; i < K; ++i) {
         const double d = -R + i * kStepAcross;
-        okp = sig.sample(bx + nx * d, by + ny * d, e[i]);
+        e[i] = sig.at(bx + nx * d, by + ny * d);
       }
-      if (!okp) continue;
       s.prof_t[np] = t;
       // Levels just beyond the centred window, not at the profile's far ends: nearby dark parts
       // (a pulley's rim a few px outside a landmark's corner) must not enter them.
@@ -296,11 +299,11 @@ bool finish_geometry(const std::array<Line, 4>& lines, const CameraIntrinsics* c
 
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
-                  RefineScratch& scratch, SquareFit& out) {
+                  RefineScratch& scratch, SquareFit& out, double step_along_px) {
   out = first;
   SquareFit second;
   std::array<Line, 4> lines;
-  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, 1.0, kMinLumaContrast, true, cam, scratch, lines, second)) return;
+  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, step_along_px, kMinLumaContrast, true, cam, scratch, lines, second)) return;
   std::array<Line, 4> merged = first.lines;
   for (std::size_t k = 0; k < 4; ++k) {
     Line b = lines[k];
@@ -328,7 +331,8 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
 
 template <class Signal>
 bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, double window_px,
-                   const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only) {
+                   const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only,
+                   double fine_step_px) {
   if (scratch.pts.size() < 4096) scratch.reserve(4096);
   std::array<Point2, 4> quad = coarse;
   std::array<Line, 4> lines;
@@ -337,7 +341,7 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
   // right beyond the window.
   const double reach[2] = {window_px + 7, window_px + 3};
   const double level_reach[2] = {window_px + 6, window_px + 1};
-  const double steps[2] = {2.0, 1.0};
+  const double steps[2] = {2.0, fine_step_px};
   for (int pass = fine_only ? 1 : 0; pass < 2; ++pass) {
     if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, false, cam, scratch, lines, out)) {
       return false;
@@ -349,12 +353,12 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
 }
 
 template bool refine_square<CrSignal>(const CrSignal&, const std::array<Point2, 4>&, double,
-                                      const CameraIntrinsics*, RefineScratch&, SquareFit&, bool);
+                                      const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
 template void refine_merge<LumaSignal>(const LumaSignal&, const SquareFit&, double, const CameraIntrinsics*,
-                                       RefineScratch&, SquareFit&);
+                                       RefineScratch&, SquareFit&, double);
 template void refine_merge<BgrLumaSignal>(const BgrLumaSignal&, const SquareFit&, double, const CameraIntrinsics*,
-                                          RefineScratch&, SquareFit&);
+                                          RefineScratch&, SquareFit&, double);
 template bool refine_square<BgrSignal>(const BgrSignal&, const std::array<Point2, 4>&, double,
-                                       const CameraIntrinsics*, RefineScratch&, SquareFit&, bool);
+                                       const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
 
 }  // namespace cdpr::vision::detail

@@ -46,16 +46,19 @@ struct RefineScratch {
 /// Refines a coarse quadrilateral (TL, TR, BR, BL, image px). `window_px` is the half width of
 /// the window, centred on the edge, whose area locates it (profiles reach 3 px further). False if a side has too few usable edge samples.
 /// `fine_only`: the corners are already within ~2 px (tracking), skip the coarse pass.
+/// `fine_step_px`: spacing of the fine pass's profiles along a side (sparser = faster; the line
+/// fit averages fewer edge samples).
 template <class Signal>
 bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, double window_px,
-                   const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only = false);
+                   const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only = false,
+                   double fine_step_px = 1.0);
 
 /// Refines again on a second signal from `first`'s corners (e.g. full-resolution luma after
 /// chroma) and merges the two line sets side by side (luma weighted 8 : 1 where it steps clearly, see refine.cpp);
 /// `out` = first when the second signal has no usable edges.
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
-                  RefineScratch& scratch, SquareFit& out);
+                  RefineScratch& scratch, SquareFit& out, double step_along_px = 1.0);
 
 /// Intersection of two lines (false if parallel).
 bool intersect(const Line& a, const Line& b, Point2& p);

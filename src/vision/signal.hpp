@@ -21,14 +21,20 @@ struct CrSignal {
   bool sample(double x, double y, double& e) const {
     const double xc = (x + 0.5) * rx - 0.5, yc = (y + 0.5) * ry - 0.5;
     if (!(xc >= 0 && yc >= 0 && xc < cr.width - 1 && yc < cr.height - 1)) return false;
+    e = at_chroma(xc, yc);
+    return true;
+  }
+  /// Without the bounds check: (x, y) must lie between two points sample() accepted (the valid
+  /// region is a box, so a segment between two valid points stays valid).
+  double at(double x, double y) const { return at_chroma((x + 0.5) * rx - 0.5, (y + 0.5) * ry - 0.5); }
+  double at_chroma(double xc, double yc) const {
     const int x0 = static_cast<int>(xc), y0 = static_cast<int>(yc);
     const double fx = xc - x0, fy = yc - y0;
     const std::uint8_t* r0 = cr.row(y0) + x0;
     const std::uint8_t* r1 = r0 + cr.stride;
     const double top = r0[0] + fx * (r0[1] - r0[0]);
     const double bot = r1[0] + fx * (r1[1] - r1[0]);
-    e = 1.402 * (top + fy * (bot - top) - 128.0);
-    return true;
+    return 1.402 * (top + fy * (bot - top) - 128.0);
   }
 };
 
@@ -39,14 +45,17 @@ struct LumaSignal {
 
   bool sample(double x, double yy, double& e) const {
     if (!(x >= 0 && yy >= 0 && x < y.width - 1 && yy < y.height - 1)) return false;
+    e = at(x, yy);
+    return true;
+  }
+  double at(double x, double yy) const {  // unchecked, see CrSignal::at
     const int x0 = static_cast<int>(x), y0 = static_cast<int>(yy);
     const double fx = x - x0, fy = yy - y0;
     const std::uint8_t* r0 = y.row(y0) + x0;
     const std::uint8_t* r1 = r0 + y.stride;
     const double top = r0[0] + fx * (r0[1] - r0[0]);
     const double bot = r1[0] + fx * (r1[1] - r1[0]);
-    e = top + fy * (bot - top);
-    return true;
+    return top + fy * (bot - top);
   }
 };
 
@@ -58,14 +67,17 @@ struct BgrLumaSignal {
 
   bool sample(double x, double y, double& e) const {
     if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
+    e = at(x, y);
+    return true;
+  }
+  double at(double x, double y) const {  // unchecked, see CrSignal::at
     const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
     const double fx = x - x0, fy = y - y0;
     const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
     const std::uint8_t* r1 = r0 + bgr.stride;
     const double e00 = luma(r0), e01 = luma(r0 + 3), e10 = luma(r1), e11 = luma(r1 + 3);
     const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
-    e = top + fy * (bot - top);
-    return true;
+    return top + fy * (bot - top);
   }
 };
 
@@ -76,14 +88,17 @@ struct BgrSignal {
 
   bool sample(double x, double y, double& e) const {
     if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
+    e = at(x, y);
+    return true;
+  }
+  double at(double x, double y) const {  // unchecked, see CrSignal::at
     const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
     const double fx = x - x0, fy = y - y0;
     const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
     const std::uint8_t* r1 = r0 + bgr.stride;
     const double e00 = excess(r0), e01 = excess(r0 + 3), e10 = excess(r1), e11 = excess(r1 + 3);
     const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
-    e = top + fy * (bot - top);
-    return true;
+    return top + fy * (bot - top);
   }
 };
 

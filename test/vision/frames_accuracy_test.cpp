@@ -9,21 +9,11 @@
 namespace cdpr::vision {
 namespace {
 
-TEST(FramesAccuracy, EveryCategoryMeetsItsBounds) {
-  const std::string truth = std::string(CDPR_SOURCE_DIR) + "/data/frames/truth.jsonl";
-  std::vector<FrameEval> frames;
-  auto stats = evaluate_frame_set(truth, &frames);
-  ASSERT_TRUE(stats) << stats.error().message;
-  std::printf("\n%s\n", markdown_table(*stats).c_str());
-  for (const auto& f : frames) {
-    std::printf("  %-18s %-10s corners %.3f / %.3f px, effector %.3f / %.3f mm (sigma %.3f), scale %.2f mm %s\n",
-                f.image.c_str(), f.mode.c_str(), f.corner_rms_px, f.corner_rms_bgr_px, f.effector_err_mm,
-                f.effector_err_bgr_mm, f.sigma_mm, f.effector_err_scale_mm, f.error.c_str());
-  }
-  ASSERT_EQ(stats->size(), 7u);
-  // Bounds per category: the issue's (corners 0.12 px at q85; effector median 0.08 / max 0.2 mm
-  // clean, 0.15 / 0.4 mm elsewhere). The noisy category is q70 with blur, for which the issue names
-  // no corner bound: there the bound is the measured 0.147 px plus a small margin.
+// Bounds per category: the issue's (corners 0.12 px at q85; effector median 0.08 / max 0.2 mm
+// clean, 0.15 / 0.4 mm elsewhere). The noisy category is q70 with blur, for which the issue names
+// no corner bound: there the bound is the measured 0.147 px plus a small margin.
+void expect_bounds(const std::vector<CategoryStats>& stats) {
+  ASSERT_EQ(stats.size(), 7u);
   struct Bound {
     const char* category;
     double corners_px, median_mm, max_mm;
@@ -37,7 +27,7 @@ TEST(FramesAccuracy, EveryCategoryMeetsItsBounds) {
       {"dim", 0.12, 0.15, 0.4},
       {"parallax", 0.12, 0.15, 0.4},
   };
-  for (const auto& s : *stats) {
+  for (const auto& s : stats) {
     SCOPED_TRACE(s.category);
     const Bound* b = nullptr;
     for (const auto& x : bounds) {
@@ -58,6 +48,39 @@ TEST(FramesAccuracy, EveryCategoryMeetsItsBounds) {
       EXPECT_GT(s.scale_median_mm, 5 * s.effector_median_mm);
     }
   }
+}
+
+void print_frames(const std::vector<FrameEval>& frames) {
+  for (const auto& f : frames) {
+    std::printf("  %-18s %-10s corners %.3f / %.3f px, effector %.3f / %.3f mm (sigma %.3f), scale %.2f mm %s\n",
+                f.image.c_str(), f.mode.c_str(), f.corner_rms_px, f.corner_rms_bgr_px, f.effector_err_mm,
+                f.effector_err_bgr_mm, f.sigma_mm, f.effector_err_scale_mm, f.error.c_str());
+  }
+}
+
+TEST(FramesAccuracy, EveryCategoryMeetsItsBounds) {
+  const std::string truth = std::string(CDPR_SOURCE_DIR) + "/data/frames/truth.jsonl";
+  std::vector<FrameEval> frames;
+  auto stats = evaluate_frame_set(truth, &frames);
+  ASSERT_TRUE(stats) << stats.error().message;
+  std::printf("\n%s\n", markdown_table(*stats).c_str());
+  print_frames(frames);
+  expect_bounds(*stats);
+}
+
+// Tracking mode (the fine pass only, in the predicted windows) is held to the same bounds: each
+// frame is detected twice by one tracking detector and the second, tracked result is evaluated.
+TEST(FramesAccuracy, TrackedFramesMeetTheSameBounds) {
+  const std::string truth = std::string(CDPR_SOURCE_DIR) + "/data/frames/truth.jsonl";
+  std::vector<FrameEval> frames;
+  auto stats = evaluate_frame_set(truth, &frames, true);
+  ASSERT_TRUE(stats) << stats.error().message;
+  std::printf("\ntracked:\n%s\n", markdown_table(*stats).c_str());
+  print_frames(frames);
+  for (const auto& s : *stats) {
+    EXPECT_EQ(s.frames_tracked, s.frames) << s.category << ": every second call must take the tracked path";
+  }
+  expect_bounds(*stats);
 }
 
 }  // namespace

@@ -22,6 +22,7 @@ struct FrameEval {
   double effector_err_bgr_mm = 0;
   double effector_err_scale_mm = 0;  ///< mode scale; negative if it found no effector
   double sigma_mm = 0;               ///< reported 1-sigma (norm of both axes), YCbCr path
+  bool tracked = false;              ///< tracking evaluation: both paths' second call was tracked
   std::string error;                 ///< first detector error, if any
 };
 
@@ -35,11 +36,15 @@ struct CategoryStats {
   double effector_bgr_median_mm = 0, effector_bgr_max_mm = 0;
   double scale_median_mm = 0, scale_max_mm = 0;
   int scale_failures = 0;
+  int frames_tracked = 0;  ///< tracking evaluation: frames whose second call took the tracked path
 };
 
 /// Evaluates every frame of the set. Errors: missing/unreadable truth, images or configs.
+/// `tracking`: each frame goes through one tracking detector twice (state reset first) and the
+/// second, tracked call is evaluated, so the tracking path is held to the same bounds.
 Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_path,
-                                                      std::vector<FrameEval>* frames = nullptr);
+                                                      std::vector<FrameEval>* frames = nullptr,
+                                                      bool tracking = false);
 
 /// The per-category table in Markdown.
 std::string markdown_table(const std::vector<CategoryStats>& stats);
