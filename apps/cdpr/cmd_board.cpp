@@ -59,11 +59,7 @@ nlohmann::json arr(const auto& v, int n) {
   return a;
 }
 
-MotorSteps steps_of_axes(const RobotModel& m, const std::array<double, 4>& axis_mm) {
-  MotorSteps s{};
-  for (int i = 0; i < 4; ++i) s[static_cast<std::size_t>(i)] = std::llround(axis_mm[static_cast<std::size_t>(i)] * m.steps_per_mm(i));
-  return s;
-}
+MotorSteps steps_of_axes(const RobotModel& m, const std::array<double, 4>& axis_mm) { return m.steps_for_axis_mm(axis_mm); }
 
 CableLengths lengths_of_axes(const RobotModel& m, const std::array<double, 4>& axis_mm) {
   return m.lengths_for_steps(steps_of_axes(m, axis_mm));

@@ -199,9 +199,7 @@ void Controller::refresh_corrections() {
     if (use) {
       s.steps = model_.steps_for_pose(pose);
       s.lengths_mm = model_.lengths_for_steps(s.steps);
-      for (int k = 0; k < kCables; ++k) {
-        s.axis_mm[static_cast<std::size_t>(k)] = static_cast<double>(s.steps[static_cast<std::size_t>(k)]) / model_.steps_per_mm(k);
-      }
+      s.axis_mm = model_.axis_mm_for_steps(s.steps);
     }
     const std::array<double, 4>& prev = i == 0 ? start_axis_mm_ : segments_[i - 1].axis_mm;
     double d2 = 0;
@@ -215,10 +213,7 @@ void Controller::refresh_corrections() {
 void Controller::sync_pose_from_board() {
   const LinkSnapshot& snap = link_.snapshot();
   if (pose_synced_ || !snap.position_valid || phase_ != Phase::none) return;
-  MotorSteps steps{};
-  for (int k = 0; k < kCables; ++k) {
-    steps[static_cast<std::size_t>(k)] = std::llround(snap.reported_axis_mm[static_cast<std::size_t>(k)] * model_.steps_per_mm(k));
-  }
+  const MotorSteps steps = model_.steps_for_axis_mm(snap.reported_axis_mm);
   const ForwardResult f = model_.forward(model_.lengths_for_steps(steps), status_.commanded_mm);
   if (f.converged) {
     status_.commanded_mm = f.pose_mm;

@@ -28,9 +28,9 @@ CableSegment make_segment(const RobotModel& model, const MotorSteps& steps, cons
   CableSegment seg;
   seg.steps = steps;
   seg.lengths_mm = model.lengths_for_steps(steps);
+  seg.axis_mm = model.axis_mm_for_steps(steps);
   double sq = 0;
   for (int i = 0; i < kCables; ++i) {
-    seg.axis_mm[i] = static_cast<double>(steps[i]) / model.steps_per_mm(i);
     const double d = static_cast<double>(steps[i] - prev_steps[i]) / model.steps_per_mm(i);
     sq += d * d;
   }

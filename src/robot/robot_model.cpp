@@ -112,6 +112,18 @@ MotorSteps RobotModel::steps_for_lengths(const CableLengths& lengths) const {
   return s;
 }
 
+std::array<double, kCables> RobotModel::axis_mm_for_steps(const MotorSteps& steps) const {
+  std::array<double, kCables> a{};
+  for (int i = 0; i < kCables; ++i) a[i] = static_cast<double>(steps[i]) / steps_per_mm_[i];
+  return a;
+}
+
+MotorSteps RobotModel::steps_for_axis_mm(const std::array<double, kCables>& axis_mm) const {
+  MotorSteps s{};
+  for (int i = 0; i < kCables; ++i) s[i] = std::llround(axis_mm[i] * steps_per_mm_[i]);
+  return s;
+}
+
 CableLengths RobotModel::lengths_for_steps(const MotorSteps& steps) const {
   CableLengths l;
   for (int i = 0; i < kCables; ++i) {

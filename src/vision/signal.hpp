@@ -59,11 +59,13 @@ struct LumaSignal {
   }
 };
 
-/// Luma of BGR pixels (BT.601).
-struct BgrLumaSignal {
-  BgrView bgr;
+inline double bgr_luma(const std::uint8_t* p) { return 0.299 * p[2] + 0.587 * p[1] + 0.114 * p[0]; }
+inline double bgr_excess_red(const std::uint8_t* p) { return 0.701 * p[2] - 0.587 * p[1] - 0.114 * p[0]; }
 
-  static double luma(const std::uint8_t* p) { return 0.299 * p[2] + 0.587 * p[1] + 0.114 * p[0]; }
+/// A per-pixel value of BGR pixels, sampled bilinearly: luma (BT.601) or excess red.
+template <double (*Value)(const std::uint8_t*)>
+struct BgrValueSignal {
+  BgrView bgr;
 
   bool sample(double x, double y, double& e) const {
     if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
@@ -75,31 +77,13 @@ struct BgrLumaSignal {
     const double fx = x - x0, fy = y - y0;
     const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
     const std::uint8_t* r1 = r0 + bgr.stride;
-    const double e00 = luma(r0), e01 = luma(r0 + 3), e10 = luma(r1), e11 = luma(r1 + 3);
+    const double e00 = Value(r0), e01 = Value(r0 + 3), e10 = Value(r1), e11 = Value(r1 + 3);
     const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
     return top + fy * (bot - top);
   }
 };
 
-struct BgrSignal {
-  BgrView bgr;
-
-  static double excess(const std::uint8_t* p) { return 0.701 * p[2] - 0.587 * p[1] - 0.114 * p[0]; }
-
-  bool sample(double x, double y, double& e) const {
-    if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
-    e = at(x, y);
-    return true;
-  }
-  double at(double x, double y) const {  // unchecked, see CrSignal::at
-    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-    const double fx = x - x0, fy = y - y0;
-    const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
-    const std::uint8_t* r1 = r0 + bgr.stride;
-    const double e00 = excess(r0), e01 = excess(r0 + 3), e10 = excess(r1), e11 = excess(r1 + 3);
-    const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
-    return top + fy * (bot - top);
-  }
-};
+using BgrLumaSignal = BgrValueSignal<&bgr_luma>;
+using BgrSignal = BgrValueSignal<&bgr_excess_red>;
 
 }  // namespace cdpr::vision::detail

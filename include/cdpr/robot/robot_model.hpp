@@ -55,6 +55,11 @@ class RobotModel {
   double steps_per_mm(int i) const { return steps_per_mm_[i]; }
   MotorSteps steps_for_lengths(const CableLengths& lengths_mm) const;
   CableLengths lengths_for_steps(const MotorSteps& steps) const;
+  /// Board axis positions (grbl X Y Z A, mm of cable change on the step grid) for motor steps:
+  /// steps / steps_per_mm. The firmware rounds them back to exactly these steps.
+  std::array<double, kCables> axis_mm_for_steps(const MotorSteps& steps) const;
+  /// The motor steps a board reports as axis positions (nearest step).
+  MotorSteps steps_for_axis_mm(const std::array<double, kCables>& axis_mm) const;
   MotorSteps steps_for_pose(const Eigen::Vector2d& pose_mm) const { return steps_for_lengths(lengths_mm(pose_mm)); }
 
   const CableLengths& length_at_zero_steps_mm() const { return length_at_zero_mm_; }
