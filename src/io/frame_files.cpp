@@ -120,6 +120,9 @@ Result<GrabStatus> FrameFiles::grab(FrameBuffer& into, double timeout_s) {
     if (!options_.loop) return GrabStatus::end;
     next_ = 0;
   }
+  // A replayed frame is "captured" at its slot in the replay schedule, as a camera's frame is
+  // exposed before it is decoded: decode time never shifts the timestamps.
+  std::int64_t release_ns = -1;
   if (options_.rate_hz > 0) {
     const std::int64_t now = monotonic_now_ns();
     if (next_due_ns_ == 0) next_due_ns_ = now;
@@ -130,6 +133,7 @@ Result<GrabStatus> FrameFiles::grab(FrameBuffer& into, double timeout_s) {
       return GrabStatus::timeout;
     }
     if (wait_ns > 0) sleep_until_ns(next_due_ns_);
+    release_ns = next_due_ns_;
     const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / options_.rate_hz));
     next_due_ns_ += period_ns;
     // After a long stall (consumer or disk) restart the schedule instead of bursting to catch up.
@@ -137,8 +141,9 @@ Result<GrabStatus> FrameFiles::grab(FrameBuffer& into, double timeout_s) {
     if (next_due_ns_ < after - period_ns) next_due_ns_ = after;
   }
   const std::string& file = files_[next_++];
+  if (release_ns < 0) release_ns = monotonic_now_ns();
   auto r = load(file, into);
-  into.capture_ns = monotonic_now_ns();
+  into.capture_ns = release_ns;
   into.sequence = sequence_++;
   if (!r) return std::unexpected(r.error());
   return GrabStatus::frame;

@@ -84,8 +84,9 @@ TEST_F(FrameFilesTest, LoopsAndPacesAtTheRate) {
     t.push_back(buf.capture_ns);
   }
   EXPECT_EQ(buf.sequence, 5u);  // wrapped past the 4 files
-  // Absolute-time pacing never delivers early (a guarantee of clock_nanosleep, not a timing bet).
-  for (std::size_t i = 1; i < t.size(); ++i) EXPECT_GE(t[i] - t[0], static_cast<std::int64_t>(i) * 5'000'000 - 1000);
+  // Frames are stamped with their slot in the schedule: exactly one period apart, or more after
+  // a stall (the schedule restarts instead of bursting), never less.
+  for (std::size_t i = 1; i < t.size(); ++i) EXPECT_GE(t[i] - t[i - 1], 5'000'000);
 }
 
 TEST_F(FrameFilesTest, NotYetDueIsATimeout) {
