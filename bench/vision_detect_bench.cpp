@@ -2,9 +2,11 @@
 //   baseline  - the starting method done the plain OpenCV way (cv::transform, cv::threshold,
 //               cv::erode, cv::findContours, cv::approxPolyDP), from BGR;
 //   project   - full-frame detection + sub-pixel refinement + measurement from YCbCr planes (the
-//               camera's MJPEG path), from BGR, and in tracking mode (YCbCr, windows only).
+//               camera's MJPEG path), from BGR, and in tracking mode (YCbCr, windows only; the
+//               fixed landmarks' kept fits checked per frame, and, for comparison, refitted
+//               every frame as vision.fixed_refit_frames: 1 does).
 // The frame is data/frames/clean_00.jpg (a recorded 4:2:0 JPEG): its native planes and its BGR
-// decode. Run: build-v4/bench/vision_detect_bench
+// decode. Run: build/release/bench/vision_detect_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -41,9 +43,10 @@ const Frame& frame() {
   return f;
 }
 
-LandmarkDetector make(bool tracking) {
+LandmarkDetector make(bool tracking, int fixed_refit_frames = VisionConfig{}.fixed_refit_frames) {
   VisionConfig cfg;
   cfg.tracking = tracking;
+  cfg.fixed_refit_frames = fixed_refit_frames;
   auto d = LandmarkDetector::create(cfg);
   if (!d) std::exit(2);
   return std::move(*d);
@@ -103,5 +106,22 @@ void BM_Project_Tracking_YCbCr(benchmark::State& st) {
   if (!ok) st.SkipWithError("tracking lost");
 }
 BENCHMARK(BM_Project_Tracking_YCbCr)->Unit(benchmark::kMillisecond);
+
+// Tracking with every fixed landmark refitted in every frame (vision.fixed_refit_frames: 1), as
+// before the kept fits: what the per-frame check saves.
+void BM_Project_Tracking_YCbCr_RefitFixedEveryFrame(benchmark::State& st) {
+  const Frame& f = frame();
+  LandmarkDetector d = make(true, 1);
+  const YCbCrView v = f.planes.view();
+  d.detect(v);  // acquire
+  bool ok = true;
+  for (auto _ : st) {
+    const DetectionResult& r = d.detect(v);
+    ok = ok && r.ok && r.tracked;
+    benchmark::DoNotOptimize(r.effector.position_mm.x);
+  }
+  if (!ok) st.SkipWithError("tracking lost");
+}
+BENCHMARK(BM_Project_Tracking_YCbCr_RefitFixedEveryFrame)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -56,6 +56,11 @@ vision:
   refine_luma: true              # also locate the sides on full-resolution luma and merge (JPEG chroma is coarse)
   tracking: true                 # search windows around the last positions; full frame when a landmark is lost
   tracking_margin_px: 40         # margin around a landmark's last bounding box for its window, px, [4, 500]
+  # Tracking keeps the fixed landmarks' last full fit and checks it per frame (a few profiles per
+  # side); it refits them when the check sees a corner move by more than fixed_moved_px (camera
+  # bumped), px, [0.01, 10], and at least every fixed_refit_frames frames, [1, 100000] (1 = every frame).
+  fixed_moved_px: 0.25
+  fixed_refit_frames: 30
 
 camera:
   # OpenCV YAML (camera_matrix, distortion_coefficients), relative to this file; "" = none.
@@ -69,7 +74,10 @@ motion:
   # The Cartesian path executed between two segment ends (straight in cable space, targets on
   # the step grid) stays this close to the intended path, mm, default 0.05.
   deviation_tolerance_mm: 0.05
-  max_segment_time_s: 0.05       # longest planned duration of one G1 segment, s, default 0.05
+  # Longest planned duration of one G1 segment, s, default 0.02. Short segments keep the angle
+  # between consecutive cable-space moves small, so grbl's junction-deviation limit ($11) does not
+  # slow curves below the planned speed.
+  max_segment_time_s: 0.02
   # Largest velocity-vector jump at a polyline corner, mm/s, default 2 (0 = stop at every corner).
   corner_speed_jump_mm_s: 2
   corner_stop_angle_deg: 45      # corners turning by this much or more always stop, deg, default 45
@@ -79,7 +87,13 @@ calibration:
   # Geometry calibration (cdpr calibrate geometry / plan) and the gates a result must pass.
   mode: auto                     # auto | camera | steps_only; auto = camera when any sample has x_mm, y_mm
   camera_sigma_mm: 0.5           # 1-sigma of a camera position per axis, mm, when the CSV has no sigma columns
-  cable_sigma_mm: 0.05           # 1-sigma of a cable length from the steps (slack, stretch), mm
+  # The simulator's plant is one-sided spring cables (sim.true_geometry.cable_stiffness_N_per_mm):
+  # a model that is off commands lengths no geometry explains, so cables go slack or stretch by
+  # millimetres. The spring model explains them; its residual is the force balance in mm of
+  # stretch, which is exact here up to the camera noise, hence the small sigma.
+  cable_sigma_mm: 0.01           # 1-sigma of the force balance, mm of stretch (spring model)
+  cable_model: spring            # rigid | spring (see default.yaml)
+  cable_stiffness_N_per_mm: 500  # stiffness of every cable the fit assumes, N/mm
   robust_loss_scale: 3.0         # Cauchy loss scale, in sigmas of the normalised residuals, [0.1, 1000]
   outlier_threshold_sigma: 5.0   # samples with a normalised residual above this are rejected (listed by row)
   fit_pulley_radius: false       # also estimate robot.pulley_radius_mm (needs pulley_radius_mm > 0)
@@ -91,9 +105,17 @@ calibration:
   max_rejected_fraction: 0.25    # gate: at most this fraction of the samples rejected, [0, 1]
   plan_grid_mm: 20               # candidate grid spacing of `cdpr calibrate plan`, mm
 
+servo:
+  # calibrate: at every pose, also hang the robot on its upper cables with the lower ones paid out
+  # 20 mm (known slack, so those samples are exactly explained whatever the model's error), then
+  # wind the lower cables in 5 mm beyond the model (taut, so the fit sees them). Measured on this
+  # simulator: landing error 5.4 mm RMS / 11.9 mm max before, about 0.03 / 0.06 mm after.
+  calibration_slack_mm: 20
+  calibration_pull_mm: 5
+
 board:
   # The grbl 1.1 motion board (grbl, grblHAL, FluidNC) on a serial port: cdpr board, the daemon.
-  port: /dev/ttyACM0             # serial device (a pty path works too; `cdpr board --port` overrides)
+  port: sim                      # serial device; sim = the simulated board on a pty (`cdpr board --port` overrides)
   baud: 115200                   # 9600 ... 2000000, default 115200
   status_poll_rate_hz: 10        # how often `?` is sent, Hz, [0.5, 200], default 10
   # The board must answer within this time (a `?` is always pending), else: fault, s, default 2.
@@ -103,8 +125,10 @@ board:
   unlock_on_startup: false       # send `$X` when the board starts in alarm, default false
   axis_letters: XYZA             # board axis of cable 1..4, 4 distinct letters of XYZABCUVW
   # Expected $110-$113 (max rate, mm/min) and $120-$123 (acceleration, mm/s^2) per cable axis;
-  # $100-$103 (steps/mm) come from drives:, $130-$133 from cable_max_mm - cable_min_mm.
-  max_rate_mm_min: [6000, 6000, 6000, 6000]
+  # $100-$103 (steps/mm) come from drives:, $130-$133 from cable_max_mm - cable_min_mm. Keep
+  # $110-$113 at or above motion.max_cable_speed_mm_s (150 mm/s = 9000 mm/min), or the board
+  # runs slower than the plan. Default 9000.
+  max_rate_mm_min: [9000, 9000, 9000, 9000]
   acceleration_mm_s2: [500, 500, 500, 500]
 
 control:
@@ -113,6 +137,10 @@ control:
   # Cap on lines sent but not yet acknowledged; 0 = as many as the RX buffer holds. A small cap
   # keeps the latency from a command to the motion short.
   max_lines_in_flight: 0
+  # Paced streaming: a line is sent at most this long before its planned start, s, [0, 60];
+  # 0 = as fast as the board takes them. The board then runs at most this far behind the plan,
+  # which is how long a visual correction takes to reach the motors. Default 0.25.
+  stream_lead_s: 0.25
 
 sim:
   # The simulator (cdpr sim controller, tests, sim mode).
@@ -130,6 +158,13 @@ sim:
     effective_diameter_mm: [70.4, 68.6, 70.9, 68.2]
     zero_length_error_mm: [0.6, -0.4, 0.3, -0.5]
     cable_stiffness_N_per_mm: 500                          # slack/stretch model, N/mm, default 500
+  camera:
+    # The simulated webcam (capture.source sim): renders the TRUE effector pose as a 1920x1080
+    # MJPEG frame (4:2:0) that the vision code measures like a real camera's.
+    scene: clean                 # camera, placement and optics of a frame-set category: clean | noisy | distortion | tilt | distractors | dim | parallax
+    jpeg_quality: 85             # JPEG quality, [1, 100]
+    rate_hz: 15                  # frame rate, Hz, (0, 1000]
+    latency_s: 0.0               # extra delay between exposure and delivery, s, [0, 10] (tests latency compensation)
 
 lcm:
   # LCM provider URL. ttl=0 keeps the multicast traffic on this host. Overridden by a program's
@@ -137,7 +172,7 @@ lcm:
   url: "udpm://239.255.76.67:7667?ttl=0"
 
 capture:
-  source: sim                    # where frames come from: sim | v4l2 | files
+  source: sim                    # where frames come from: sim (needs board.port: sim) | v4l2 | files
   device: /dev/video0            # V4L2 device (source v4l2)
   width_px: 1920                 # requested frame size, px, [16, 8192]; the driver may pick the nearest
   height_px: 1080

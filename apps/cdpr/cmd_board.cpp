@@ -46,6 +46,10 @@ Session open_session(const BoardArgs& a) {
   Config cfg = load_config(a.config);
   if (!a.port.empty()) cfg.board.port = a.port;
   if (a.baud != 0) cfg.board.baud = a.baud;
+  if (cfg.board.port == "sim") {
+    throw UsageError(a.config + ": board.port is 'sim' (the daemon's simulated board); give --port DEVICE "
+                     "(`cdpr sim controller` prints one)");
+  }
   auto model = RobotModel::create(cfg.robot, cfg.drives);
   if (!model) throw UsageError(a.config + ": " + model.error().message);
   auto link = GrblLink::connect(cfg.board, cfg.control);

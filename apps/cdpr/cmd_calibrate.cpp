@@ -73,6 +73,8 @@ void run_camera(const CameraArgs& a, Context& ctx) {
   }
   nlohmann::json views = nlohmann::json::array();
   for (const auto& v : cal->views) {
+    // A view left out is not an error (the rest calibrate), but the user should know which and why.
+    if (!v.used) std::cerr << "cdpr: " << v.image << ": skipped: " << v.note << "\n";
     views.push_back({{"image", v.image}, {"found", v.found}, {"used", v.used}, {"error_px", v.error_px},
                      {"note", v.note.empty() ? nlohmann::json() : nlohmann::json(v.note)}});
   }

@@ -31,6 +31,8 @@ void add_sim_render_command(CLI::App& app, Context& ctx);
 void add_calibrate_command(CLI::App& app, Context& ctx);
 void add_board_command(CLI::App& app, Context& ctx);
 void add_sim_controller_command(CLI::App& app, Context& ctx);
+void add_ctl_command(CLI::App& app, Context& ctx);
+void add_report_command(CLI::App& app, Context& ctx);
 // Further commands register here (detect, calibrate, board, sim, ctl).
 
 }  // namespace cdpr::cli

@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   add_sim_render_command(app, ctx);
   add_board_command(app, ctx);
   add_sim_controller_command(app, ctx);
+  add_ctl_command(app, ctx);
+  add_report_command(app, ctx);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -65,16 +65,33 @@ Result<CameraCalibration> calibrate_camera(const std::vector<std::string>& paths
   }
   CameraCalibration out;
   out.options = o;
+  // All images are read first: the calibration's image size is the one most views share (ties:
+  // the first seen), so one odd image (another camera's, a resized copy) is left out with a note
+  // wherever it comes in the list instead of setting the size for all the others.
+  std::vector<cv::Mat> grays;
+  grays.reserve(paths.size());
+  for (const auto& path : paths) {
+    cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (gray.empty()) return fail(path + ": cannot read the image");
+    grays.push_back(std::move(gray));
+  }
   cv::Size size;
+  std::size_t best_count = 0;
+  for (const auto& g : grays) {
+    const auto n = static_cast<std::size_t>(
+        std::count_if(grays.begin(), grays.end(), [&](const cv::Mat& h) { return h.size() == g.size(); }));
+    if (n > best_count) {
+      best_count = n;
+      size = g.size();
+    }
+  }
   std::vector<Found> found;
   for (std::size_t v = 0; v < paths.size(); ++v) {
     CameraView view;
     view.image = paths[v];
-    const cv::Mat gray = cv::imread(paths[v], cv::IMREAD_GRAYSCALE);
-    if (gray.empty()) return fail(paths[v] + ": cannot read the image");
-    if (size.area() == 0) size = gray.size();
+    const cv::Mat& gray = grays[v];
     if (gray.size() != size) {
-      view.note = fmt::format("image is {}x{}, the first was {}x{}", gray.cols, gray.rows, size.width, size.height);
+      view.note = fmt::format("image is {}x{}, the other views are {}x{}", gray.cols, gray.rows, size.width, size.height);
     } else {
       std::vector<cv::Point2f> corners;
       view.found = cv::findChessboardCorners(gray, pattern, corners,
@@ -84,7 +101,7 @@ Result<CameraCalibration> calibrate_camera(const std::vector<std::string>& paths
                          cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
         found.push_back({v, corners});
       } else {
-        view.note = "chessboard not found";
+        view.note = fmt::format("no {}x{} chessboard found", o.board_cols, o.board_rows);
       }
     }
     out.views.push_back(view);

@@ -32,16 +32,26 @@ struct ProblemSetup {
   std::vector<Eigen::Vector2d> camera_sigma_mm;  ///< per sample (used where a camera position exists)
   bool steps_only = false;
   bool fit_radius = false;
+  /// cable_model spring: one force-balance residual (2 components) per sample instead of the
+  /// four cable-length residuals; `stretch_for_force_mm` = external force / stiffness.
+  bool spring = false;
+  Eigen::Vector2d stretch_for_force_mm = Eigen::Vector2d::Zero();
 };
 
 enum class Loss { none, huber, cauchy };
 
 /// Residuals of one sample, in mm (not normalised), from the current parameter values.
 struct SampleResiduals {
+  /// rigid: span minus length from the steps; spring: the same signed stretch (negative = slack),
+  /// for reports only (the residual is `force_mm`).
   std::array<double, kCables> cable_mm{};
+  /// spring: sum of stretch * direction over the taut cables minus force / stiffness, mm.
+  Eigen::Vector2d force_mm = Eigen::Vector2d::Zero();
   Eigen::Vector2d camera_mm = Eigen::Vector2d::Zero();
   bool has_camera = false;
-  double chi = 0;  ///< largest normalised residual (cable |r|/sigma, camera |r|/sigma as a 2-D norm)
+  /// Largest normalised residual (cable |r|/sigma or the force balance's 2-D norm / sigma, camera
+  /// |r|/sigma as a 2-D norm).
+  double chi = 0;
 };
 
 SampleResiduals sample_residuals(const GeometryParams& p, const ProblemSetup& setup,

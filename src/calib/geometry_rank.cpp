@@ -23,6 +23,11 @@ std::vector<std::string> undeterminable_parameters(BuiltProblem& built, bool fit
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = built.geometry_blocks;
   eo.parameter_blocks.insert(eo.parameter_blocks.end(), built.pose_blocks.begin(), built.pose_blocks.end());
+  // Ceres aborts (CHECK) on a block it does not know: one whose every residual was removed
+  // (rejected rows) is not in the problem any more, so the check cannot run on this build.
+  for (double* b : eo.parameter_blocks) {
+    if (!built.problem.HasParameterBlock(b)) return {"(a parameter has no residual left; the Jacobian cannot be checked)"};
+  }
   eo.apply_loss_function = false;
   ceres::CRSMatrix crs;
   if (!built.problem.Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return {"(the Jacobian could not be evaluated)"};

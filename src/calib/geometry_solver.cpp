@@ -105,7 +105,12 @@ Stats residual_stats(const GeometryParams& p, const ProblemSetup& setup, const s
   int cable_n = 0, cam_n = 0;
   for (int row : rows) {
     const detail::SampleResiduals r = detail::sample_residuals(p, setup, samples, row);
-    for (double c : r.cable_mm) {
+    // The cable part: the four length residuals (rigid) or the force balance's two (spring).
+    const Eigen::Vector4d cable = setup.spring ? Eigen::Vector4d(r.force_mm.x(), r.force_mm.y(), 0, 0)
+                                               : Eigen::Vector4d(r.cable_mm[0], r.cable_mm[1], r.cable_mm[2], r.cable_mm[3]);
+    for (int k = 0; k < (setup.spring ? 2 : kCables); ++k) {
+      if (!setup.spring && samples[row].cable_state[k] == CableState::slack) continue;
+      const double c = cable[k];
       cable_sum += c * c;
       s.chi2 += c * c / (setup.cable_sigma_mm * setup.cable_sigma_mm);
       s.max_mm = std::max(s.max_mm, std::abs(c));
@@ -146,7 +151,7 @@ Result<GeometryParams> initial_values(const RobotConfig& robot, const DrivesConf
     for (int i = 0; i < kCables; ++i) {
       std::vector<double> l0;
       for (const auto& s : samples) {
-        if (!s.camera_mm) continue;
+        if (!s.camera_mm || s.cable_state[i] == CableState::slack) continue;
         const double travel = drives.direction[i] * static_cast<double>(s.steps[i]) / model0->steps_per_mm(i);
         l0.push_back(model0->cable(i, *s.camera_mm).length_mm - travel);
       }
@@ -158,8 +163,12 @@ Result<GeometryParams> initial_values(const RobotConfig& robot, const DrivesConf
   auto model = RobotModel::create(robot, d);
   if (!model) return std::unexpected(model.error());
   for (const auto& s : samples) {
+    // Where the camera saw it, when it did: forward kinematics of inconsistent lengths (slack,
+    // stretch) can be millimetres off, and a one-sided cable model has no gradient to recover.
     const ForwardResult f = model->forward(model->lengths_for_steps(s.steps));
-    const Eigen::Vector2d q = f.pose_mm.allFinite() ? f.pose_mm : model->home_mm();
+    const Eigen::Vector2d q = s.camera_mm && !steps_only ? *s.camera_mm
+                              : f.pose_mm.allFinite()    ? f.pose_mm
+                                                         : model->home_mm();
     p.pose.push_back({q.x(), q.y()});
   }
   return p;
@@ -222,6 +231,10 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
     return fail("calibration.mode is camera but no sample has x_mm, y_mm (use steps_only)");
   }
   const bool steps_only = mode == "steps_only";
+  const bool spring = cal.cable_model == "spring";
+  if (spring && steps_only) {
+    return fail("calibration.cable_model spring needs the camera (steps only: use cable_model rigid)");
+  }
   if (cal.fit_pulley_radius && robot_in.pulley_radius_mm <= 0) {
     return fail("calibration.fit_pulley_radius needs the pulley model (robot.pulley_radius_mm > 0)");
   }
@@ -247,6 +260,8 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
     setup.camera_sigma_mm.push_back(s.camera_sigma_mm.value_or(Eigen::Vector2d::Constant(cal.camera_sigma_mm)));
   }
   setup.steps_only = steps_only;
+  setup.spring = spring;
+  setup.stretch_for_force_mm = robot.external_force_N / cal.cable_stiffness_N_per_mm;
   setup.fit_radius = cal.fit_pulley_radius;
 
   GeometryCalibration out;
@@ -255,6 +270,23 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
   std::vector<int> rows(samples.size());
   std::iota(rows.begin(), rows.end(), 0);
 
+  if (spring) {
+    // Rows whose every cable state is known (the robot hanging on its upper cables, the others
+    // paid out) make a smooth problem without hinges: solve them first, so the hinge of the other
+    // rows starts from cables that are right (a hinge that calls a taut cable slack has no
+    // gradient to bring it back).
+    std::vector<int> known;
+    for (int row : rows) {
+      const auto& st = samples[row].cable_state;
+      if (std::none_of(st.begin(), st.end(), [](CableState c) { return c == CableState::unknown; })) known.push_back(row);
+    }
+    if (!known.empty() && known.size() < rows.size()) {
+      detail::BuiltProblem built;
+      detail::build_problem(built, p, setup, samples, known, detail::Loss::none, 1.0, options);
+      const auto summary = detail::solve_problem(built, options, cal.max_iterations);
+      out.iterations += static_cast<int>(summary.iterations.size());
+    }
+  }
   // Stages 1 and 2 on every row: Huber first (convex, safe from far initial values), then Cauchy.
   for (detail::Loss loss : {detail::Loss::huber, detail::Loss::cauchy}) {
     detail::BuiltProblem built;

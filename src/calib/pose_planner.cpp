@@ -103,6 +103,7 @@ std::vector<double> predicted_sigmas(const RobotModel& model, const CalibrationC
 }
 
 std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double grid_mm) {
+  constexpr double kRoom_mm = 2.0;
   Eigen::Vector2d lo = model.robot().anchors_mm[0], hi = lo;
   for (const auto& a : model.robot().anchors_mm) {
     lo = lo.cwiseMin(a);
@@ -116,7 +117,15 @@ std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double gri
   for (int iy = 0; iy <= ny; ++iy) {
     for (int ix = 0; ix <= nx; ++ix) {
       const Eigen::Vector2d q = start + grid_mm * Eigen::Vector2d(ix, iy);
-      if (check_pose_feasible(model, q).ok) out.push_back(q);
+      // Feasible with room around it: a pose on the very edge of the workspace (a cable at its
+      // length limit, the margin) is refused as a path's start once re-expressed in a slightly
+      // different model, or after the hanging states of a calibration.
+      bool ok = true;
+      for (const Eigen::Vector2d& d : {Eigen::Vector2d(0, 0), Eigen::Vector2d(kRoom_mm, 0), Eigen::Vector2d(-kRoom_mm, 0),
+                                      Eigen::Vector2d(0, kRoom_mm), Eigen::Vector2d(0, -kRoom_mm)}) {
+        ok = ok && check_pose_feasible(model, q + d).ok;
+      }
+      if (ok) out.push_back(q);
     }
   }
   return out;

@@ -11,8 +11,9 @@ namespace cdpr::calib {
 
 namespace {
 
-constexpr std::array<const char*, 8> kColumns{"steps_1", "steps_2", "steps_3", "steps_4",
-                                              "x_mm",    "y_mm",    "sigma_x_mm", "sigma_y_mm"};
+constexpr std::array<const char*, 9> kColumns{"steps_1", "steps_2",    "steps_3",    "steps_4",    "x_mm",
+                                              "y_mm",    "sigma_x_mm", "sigma_y_mm", "cable_states"};
+constexpr int kStatesColumn = 8;
 constexpr int kRequiredColumns = 6;
 
 std::string trim(std::string_view s) {
@@ -119,6 +120,19 @@ Result<std::vector<CalibrationSample>> parse_samples_csv(const std::string& text
       }
       s.camera_sigma_mm = Eigen::Vector2d(v[2], v[3]);
     }
+    if (index[kStatesColumn] >= 0 && !cells[index[kStatesColumn]].empty()) {
+      // One letter per cable, what the recorder knew: u unknown, t taut, s slack (e.g. "ttss").
+      const std::string& c = cells[index[kStatesColumn]];
+      if (c.size() != kCables) return fail(where(kStatesColumn) + ": expected 4 letters u/t/s, got '" + c + "'");
+      for (std::size_t i = 0; i < kCables; ++i) {
+        switch (c[i]) {
+          case 'u': s.cable_state[i] = CableState::unknown; break;
+          case 't': s.cable_state[i] = CableState::taut; break;
+          case 's': s.cable_state[i] = CableState::slack; break;
+          default: return fail(where(kStatesColumn) + ": expected 4 letters u/t/s, got '" + c + "'");
+        }
+      }
+    }
     samples.push_back(s);
     ++row;
   }
@@ -138,14 +152,23 @@ Result<std::vector<CalibrationSample>> read_samples_csv(const std::string& path)
 std::string format_samples_csv(const std::vector<CalibrationSample>& samples) {
   bool sigmas = false;
   for (const auto& s : samples) sigmas = sigmas || s.camera_sigma_mm.has_value();
+  bool states = false;
+  for (const auto& s : samples) {
+    for (CableState c : s.cable_state) states = states || c != CableState::unknown;
+  }
   std::string out = "steps_1,steps_2,steps_3,steps_4,x_mm,y_mm";
-  out += sigmas ? ",sigma_x_mm,sigma_y_mm\n" : "\n";
+  if (sigmas) out += ",sigma_x_mm,sigma_y_mm";
+  out += states ? ",cable_states\n" : "\n";
   for (const auto& s : samples) {
     out += fmt::format("{},{},{},{},", s.steps[0], s.steps[1], s.steps[2], s.steps[3]);
     out += s.camera_mm ? fmt::format("{},{}", s.camera_mm->x(), s.camera_mm->y()) : std::string(",");
     if (sigmas) {
       out += s.camera_sigma_mm ? fmt::format(",{},{}", s.camera_sigma_mm->x(), s.camera_sigma_mm->y())
                                : std::string(",,");
+    }
+    if (states) {
+      out += ',';
+      for (CableState c : s.cable_state) out += c == CableState::taut ? 't' : c == CableState::slack ? 's' : 'u';
     }
     out += "\n";
   }

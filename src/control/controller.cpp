@@ -11,6 +11,24 @@
 
 namespace cdpr {
 
+namespace {
+
+// The planner picks poses for what they tell the fit, not in an order to drive them: visiting
+// them nearest-first from where the robot is cuts the travel (and the calibration time) without
+// changing the set.
+void order_for_travel(std::vector<Eigen::Vector2d>& poses, Eigen::Vector2d from) {
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    std::size_t best = i;
+    for (std::size_t j = i + 1; j < poses.size(); ++j) {
+      if ((poses[j] - from).squaredNorm() < (poses[best] - from).squaredNorm()) best = j;
+    }
+    std::swap(poses[i], poses[best]);
+    from = poses[i];
+  }
+}
+
+}  // namespace
+
 Controller::Controller(const Config& cfg, RobotModel model, MotionLink& link, std::string calibration_out,
                        std::string samples_out)
     : cfg_(cfg),
@@ -20,9 +38,33 @@ Controller::Controller(const Config& cfg, RobotModel model, MotionLink& link, st
       servo_(cfg.servo),
       calibration_out_(std::move(calibration_out)),
       samples_out_(std::move(samples_out)) {
+  for (int i = 0; i < kCables; ++i) board_steps_per_mm_[static_cast<std::size_t>(i)] = model_.steps_per_mm(i);
   status_.commanded_mm = model_.home_mm();
   status_.planned_mm = status_.commanded_mm;
   status_.commanded_steps = model_.steps_for_pose(status_.commanded_mm);
+}
+
+std::array<double, kCables> Controller::board_axis_mm(const MotorSteps& steps) const {
+  std::array<double, kCables> a{};
+  for (std::size_t i = 0; i < kCables; ++i) a[i] = static_cast<double>(steps[i]) / board_steps_per_mm_[i];
+  return a;
+}
+
+MotorSteps Controller::board_steps(const std::array<double, kCables>& axis_mm) const {
+  MotorSteps s{};
+  for (std::size_t i = 0; i < kCables; ++i) s[i] = std::llround(axis_mm[i] * board_steps_per_mm_[i]);
+  return s;
+}
+
+void Controller::to_board_axes(std::vector<CableSegment>& segments) const {
+  std::array<double, kCables> prev = link_.snapshot().reported_axis_mm;
+  for (CableSegment& s : segments) {
+    s.axis_mm = board_axis_mm(s.steps);
+    double d2 = 0;
+    for (std::size_t k = 0; k < kCables; ++k) d2 += (s.axis_mm[k] - prev[k]) * (s.axis_mm[k] - prev[k]);
+    if (d2 > 0 && s.duration_s > 0) s.feed_mm_min = std::sqrt(d2) / s.duration_s * 60.0;
+    prev = s.axis_mm;
+  }
 }
 
 Controller::~Controller() {
@@ -117,7 +159,10 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
       auto poses = calib::plan_calibration_poses(model_, cfg_.calibration, count, false);
       if (!poses) return refuse("cannot plan calibration poses: " + poses.error().message);
       calibration_poses_ = std::move(*poses);
+      order_for_travel(calibration_poses_, from);
       samples_.clear();
+      calibration_state_ = 0;
+      calibration_returning_ = false;
       path = make_line(from, calibration_poses_.front());
       break;
     }
@@ -158,8 +203,11 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
 Result<void> Controller::start_move(const Path& path, double now_s) {
   auto traj = Trajectory::plan(model_, cfg_.motion, path);
   if (!traj) return fail(traj.error().message);
+  raw_move_ = false;
   trajectory_.emplace(std::move(*traj));
-  segments_ = trajectory_->segments();
+  trajectory_segments_ = trajectory_->segments();
+  to_board_axes(trajectory_segments_);
+  segments_ = trajectory_segments_;
   applied_correction_.assign(segments_.size(), Eigen::Vector2d::Zero());
   start_axis_mm_ = link_.snapshot().reported_axis_mm;
   if (servo_during_move_) {
@@ -184,9 +232,53 @@ Result<void> Controller::start_move(const Path& path, double now_s) {
   return {};
 }
 
+MotorSteps Controller::lower_cables_moved(double delta_mm) const {
+  const Eigen::Vector2d pose = status_.commanded_mm;
+  MotorSteps steps = model_.steps_for_pose(pose);
+  double mean_y = 0;
+  for (const auto& a : model_.robot().anchors_mm) mean_y += a.y() / kCables;
+  CableLengths l = model_.lengths_mm(pose);
+  for (int i = 0; i < kCables; ++i) {
+    if (model_.robot().anchors_mm[static_cast<std::size_t>(i)].y() > mean_y) l[i] += delta_mm;  // +y is down
+  }
+  steps = model_.steps_for_lengths(l);
+  return steps;
+}
+
+Result<void> Controller::start_cable_move(const MotorSteps& target, double now_s) {
+  CableSegment seg;
+  seg.steps = target;
+  seg.axis_mm = board_axis_mm(target);
+  seg.lengths_mm = model_.lengths_for_steps(target);
+  seg.end_pose_mm = status_.commanded_mm;
+  const std::array<double, 4> from = link_.snapshot().reported_axis_mm;
+  double d2 = 0;
+  for (std::size_t k = 0; k < 4; ++k) d2 += (seg.axis_mm[k] - from[k]) * (seg.axis_mm[k] - from[k]);
+  // A quarter of the cable speed limit: the platform swings when a cable goes slack or taut.
+  const double speed = std::max(1.0, 0.25 * cfg_.motion.max_cable_speed_mm_s);
+  seg.duration_s = std::max(0.05, std::sqrt(d2) / speed);
+  seg.end_time_s = seg.duration_s;
+  seg.feed_mm_min = std::max(1.0, std::sqrt(d2) / seg.duration_s * 60.0);
+  segments_.assign(1, seg);
+  applied_correction_.assign(1, Eigen::Vector2d::Zero());
+  start_axis_mm_ = from;
+  raw_move_ = true;
+  raw_target_ = target;
+  if (d2 == 0) {
+    phase_ = Phase::none;
+    status_.commanded_steps = target;
+    after_move(now_s);
+    return {};
+  }
+  if (auto r = loop_.start(segments_); !r) return r;
+  move_start_s_ = now_s;
+  phase_ = Phase::streaming;
+  return {};
+}
+
 void Controller::refresh_corrections() {
-  if (!trajectory_) return;
-  const auto& planned = trajectory_->segments();
+  if (!trajectory_ || raw_move_) return;
+  const auto& planned = trajectory_segments_;
   const std::size_t first = loop_.state() == MotionLoopState::streaming ? loop_.track().segments_queued : 0;
   const std::size_t look = static_cast<std::size_t>(std::max(cfg_.control.max_queued_lines, 1)) + 2;
   const std::size_t last = std::min(segments_.size(), first + look);
@@ -199,7 +291,7 @@ void Controller::refresh_corrections() {
     if (use) {
       s.steps = model_.steps_for_pose(pose);
       s.lengths_mm = model_.lengths_for_steps(s.steps);
-      s.axis_mm = model_.axis_mm_for_steps(s.steps);
+      s.axis_mm = board_axis_mm(s.steps);
     }
     const std::array<double, 4>& prev = i == 0 ? start_axis_mm_ : segments_[i - 1].axis_mm;
     double d2 = 0;
@@ -213,7 +305,7 @@ void Controller::refresh_corrections() {
 void Controller::sync_pose_from_board() {
   const LinkSnapshot& snap = link_.snapshot();
   if (pose_synced_ || !snap.position_valid || phase_ != Phase::none) return;
-  const MotorSteps steps = model_.steps_for_axis_mm(snap.reported_axis_mm);
+  const MotorSteps steps = board_steps(snap.reported_axis_mm);
   const ForwardResult f = model_.forward(model_.lengths_for_steps(steps), status_.commanded_mm);
   if (f.converged) {
     status_.commanded_mm = f.pose_mm;
@@ -237,7 +329,11 @@ void Controller::tick(double now_s, const EffectorMeasurement& m) {
 
   if (phase_ == Phase::streaming) {
     stream_tick(now_s);
-    if (fresh && m.found && servo_during_move_) servo_.on_measurement(m.frame_time_s, m.pose_mm, now_s);
+    // The frame shows the robot where the command of (frame time - the board's execution lag)
+    // put it: that is the command the servo compares it with.
+    if (fresh && m.found && servo_during_move_) {
+      servo_.on_measurement(m.frame_time_s - loop_.track().execution_lag_s, m.pose_mm, now_s);
+    }
   } else {
     loop_.tick(now_s);  // keeps the link serviced (status polling, replies)
   }
@@ -324,6 +420,27 @@ void Controller::stream_tick(double now_s) {
   }
   refresh_corrections();
   loop_.tick(now_s);
+  if (raw_move_) {
+    switch (loop_.state()) {
+      case MotionLoopState::done:
+        phase_ = Phase::none;
+        status_.commanded_steps = raw_target_;
+        after_move(now_s);
+        break;
+      case MotionLoopState::stopped:
+        phase_ = Phase::none;
+        pose_synced_ = false;
+        status_.mode = Mode::holding;
+        finish(false, "stopped");
+        break;
+      case MotionLoopState::fault:
+        enter_fault(loop_.error().empty() ? "motion fault" : loop_.error());
+        break;
+      default:
+        break;
+    }
+    return;
+  }
   const double elapsed = loop_.track().elapsed_s;
   const TrajectorySample smp = trajectory_->sample(elapsed);
   const std::size_t idx = std::min(trajectory_->segment_index_at(elapsed), segments_.size() - 1);
@@ -357,8 +474,24 @@ void Controller::stream_tick(double now_s) {
 
 void Controller::after_move(double now_s) {
   switch (status_.mode) {
-    case Mode::homing:
     case Mode::calibrating:
+      if (calibration_returning_) {
+        calibration_returning_ = false;
+        start_solve();
+        break;
+      }
+      // Arrived at a pose: with calibration_slack_mm the first state measured is the hanging one.
+      if (!raw_move_ && cfg_.servo.calibration_slack_mm > 0) {
+        calibration_state_ = 1;
+        if (auto r = start_cable_move(lower_cables_moved(cfg_.servo.calibration_slack_mm), now_s); !r) {
+          status_.mode = Mode::holding;
+          finish(false, "calibration: " + r.error().message);
+        }
+        break;
+      }
+      begin_measurement(now_s);
+      break;
+    case Mode::homing:
       begin_measurement(now_s);
       break;
     default:
@@ -432,16 +565,48 @@ void Controller::after_measurement(const Eigen::Vector2d& mean, double sigma, bo
       s.camera_mm = mean;
       s.camera_sigma_mm = Eigen::Vector2d::Constant(std::max(sigma, 1e-3));
     }
+    if (calibration_state_ == 1) {
+      // Hanging: the upper cables hold the robot, the paid-out lower ones are known slack.
+      double mean_y = 0;
+      for (const auto& a : model_.robot().anchors_mm) mean_y += a.y() / kCables;
+      for (std::size_t i = 0; i < kCables; ++i) {
+        s.cable_state[i] = model_.robot().anchors_mm[i].y() > mean_y ? calib::CableState::slack : calib::CableState::taut;
+      }
+    }
     samples_.push_back(s);
-    status_.calibration_pose = static_cast<int>(samples_.size());
-    if (samples_.size() < calibration_poses_.size()) {
-      servo_during_move_ = false;
-      if (auto r = start_move(make_line(status_.commanded_mm, calibration_poses_[samples_.size()]), now_s); !r) {
+    if (calibration_state_ == 1) {
+      calibration_state_ = 2;
+      if (auto r = start_cable_move(lower_cables_moved(-cfg_.servo.calibration_pull_mm), now_s); !r) {
         status_.mode = Mode::holding;
         finish(false, "calibration: " + r.error().message);
       }
       return;
     }
+    calibration_state_ = 0;
+    ++status_.calibration_pose;
+    const auto next = static_cast<std::size_t>(status_.calibration_pose);
+    if (next < calibration_poses_.size()) {
+      servo_during_move_ = false;
+      if (auto r = start_move(make_line(status_.commanded_mm, calibration_poses_[next]), now_s); !r) {
+        status_.mode = Mode::holding;
+        finish(false, "calibration: " + r.error().message);
+      }
+      return;
+    }
+    // Back home before solving: the last pose may sit on the workspace margin, and re-expressed
+    // in the new model (or left in a hanging state) it could lie just outside, where no path may
+    // start.
+    servo_during_move_ = false;
+    calibration_returning_ = true;
+    if (auto r = start_move(make_line(status_.commanded_mm, model_.home_mm()), now_s); !r) {
+      calibration_returning_ = false;
+      start_solve();
+    }
+  }
+}
+
+void Controller::start_solve() {
+  {
     // Solve off the control thread: Ceres takes tens of milliseconds.
     phase_ = Phase::solving;
     solve_ = std::async(std::launch::async, [robot = model_.robot(), drives = model_.drives(), cal = cfg_.calibration,

@@ -30,6 +30,7 @@ Result<void> MotionLoop::start(std::span<const CableSegment> segments) {
   }
   segments_ = segments;
   track_ = MotionTrack{};
+  track_.execution_lag_s = lag_s_;
   track_.segments_total = segments.size();
   track_.reported_valid = link_.snapshot().position_valid;
   track_.reported_axis_mm = link_.snapshot().reported_axis_mm;
@@ -44,11 +45,16 @@ Result<void> MotionLoop::start(std::span<const CableSegment> segments) {
   return {};
 }
 
-void MotionLoop::feed() {
+void MotionLoop::feed(double now_s) {
   const std::size_t cap = static_cast<std::size_t>(std::max(control_.max_queued_lines, 1));
+  const double elapsed_s = now_s - start_s_;
   while (track_.segments_queued < segments_.size() && link_.queue_space() > 0 &&
          link_.snapshot().lines_pending < cap) {
     const CableSegment& s = segments_[track_.segments_queued];
+    // Paced streaming: a line goes out no earlier than stream_lead_s before its planned start,
+    // so the board runs at most that far behind the plan (its planner would otherwise take
+    // seconds of motion, and a visual correction would wait that long to take effect).
+    if (control_.stream_lead_s > 0 && s.end_time_s - s.duration_s > elapsed_s + control_.stream_lead_s) break;
     if (auto r = link_.queue_move(s.axis_mm, s.feed_mm_min); !r) {
       if (link_.snapshot().fault != LinkFault::none) return;  // tick() reports the fault
       state_ = MotionLoopState::fault;
@@ -86,6 +92,10 @@ void MotionLoop::update_track(double now_s) {
         track_.planned_axis_mm[j] = a + (s.axis_mm[j] - a) * f;
       }
     }
+    if (snap.position_valid && snap.stats.status_reports != lag_status_seen_) {
+      lag_status_seen_ = snap.stats.status_reports;
+      if (state_ == MotionLoopState::streaming || state_ == MotionLoopState::finishing) update_lag(t, k);
+    }
     if (snap.position_valid && state_ == MotionLoopState::streaming) {
       for (int i = 0; i < 4; ++i) {
         track_.max_lag_mm = std::max(track_.max_lag_mm,
@@ -94,6 +104,45 @@ void MotionLoop::update_track(double now_s) {
       }
     }
   }
+}
+
+void MotionLoop::update_lag(double elapsed_s, std::size_t segment) {
+  // The planned time whose axis position is closest to the reported one (axis space: motor
+  // positions, exact, unlike any camera-side estimate that mixes timing with model error).
+  constexpr double kMaxLag_s = 3.0;
+  const std::array<double, 4>& r = track_.reported_axis_mm;
+  const double report_time_s = elapsed_s - link_.snapshot().reported_age_s;
+  double best = INFINITY, tau = -1;
+  const std::size_t last = std::min(segment, segments_.size() - 1);
+  for (std::size_t j = last + 1; j-- > 0;) {
+    const CableSegment& sg = segments_[j];
+    const double t0 = sg.end_time_s - sg.duration_s;
+    if (t0 < report_time_s - kMaxLag_s) break;
+    const std::array<double, 4>& a = j > 0 ? segments_[j - 1].axis_mm : start_axis_mm_;
+    double len2 = 0, dot = 0;
+    for (std::size_t i = 0; i < 4; ++i) {
+      len2 += (sg.axis_mm[i] - a[i]) * (sg.axis_mm[i] - a[i]);
+      dot += (r[i] - a[i]) * (sg.axis_mm[i] - a[i]);
+    }
+    if (len2 <= 0) continue;
+    const double w = std::clamp(dot / len2, 0.0, 1.0);
+    double d2 = 0;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const double q = a[i] + w * (sg.axis_mm[i] - a[i]);
+      d2 += (q - r[i]) * (q - r[i]);
+    }
+    if (d2 < best) {
+      best = d2;
+      tau = t0 + w * sg.duration_s;
+    }
+  }
+  // Only while the board is on its way (at the very start or after the end, the closest point
+  // is an end of the path and says nothing about timing).
+  if (tau <= 0 || tau >= segments_.back().end_time_s) return;
+  const double sample = std::clamp(report_time_s - tau, 0.0, kMaxLag_s);
+  lag_s_ = lag_valid_ ? lag_s_ + 0.2 * (sample - lag_s_) : sample;
+  lag_valid_ = true;
+  track_.execution_lag_s = lag_s_;
 }
 
 void MotionLoop::tick(double now_s) {
@@ -125,7 +174,7 @@ void MotionLoop::tick(double now_s) {
     case MotionLoopState::streaming:
     case MotionLoopState::finishing:
       if (start_s_ < 0) start_s_ = now_s;
-      feed();
+      feed(now_s);
       if (state_ == MotionLoopState::streaming && wait_queued_) {
         state_ = MotionLoopState::finishing;
         status_at_drain_ = UINT64_MAX;

@@ -1,10 +1,15 @@
 #include "cdpr/control/visual_servo.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace cdpr {
 
 void VisualServo::reset(double now_s) {
   clear_history();
   correction_mm_.setZero();
+  estimate_mm_.setZero();
+  last_record_s_ = now_s;
   saturated_ = false;
   last_good_s_ = now_s;
   stats_ = {};
@@ -17,6 +22,16 @@ void VisualServo::clear_history() {
 }
 
 void VisualServo::record(double t_s, const Eigen::Vector2d& planned_mm, const Eigen::Vector2d& commanded_mm) {
+  // The applied correction follows the estimate through a first-order low-pass (and never
+  // faster than a rate cap): a correction that changes abruptly between two short G1 segments
+  // is a corner in cable space, which grbl's junction-deviation limit slows down for, and the
+  // board would fall behind the plan.
+  const double dt = std::clamp(t_s - last_record_s_, 0.0, 0.1);
+  last_record_s_ = t_s;
+  Eigen::Vector2d step = (estimate_mm_ - correction_mm_) * (1.0 - std::exp(-dt / kCorrectionTimeConstant_s));
+  const double max_step = kMaxCorrectionRate_mm_s * dt;
+  if (step.norm() > max_step) step *= max_step / step.norm();
+  correction_mm_ += step;
   history_[static_cast<std::size_t>(head_)] = Entry{t_s, planned_mm, commanded_mm};
   head_ = (head_ + 1) % kHistory;
   if (count_ < kHistory) ++count_;
@@ -65,7 +80,20 @@ ServoVerdict VisualServo::on_measurement(double frame_time_s, const Eigen::Vecto
   // The robot went to commanded + bias, so the correction that would have put it on the plan is
   // -bias = commanded_then - measured (whatever correction was active then).
   const Eigen::Vector2d ideal = then.commanded_mm - measured_mm;
-  const Eigen::Vector2d innovation = ideal - correction_mm_;
+  Eigen::Vector2d innovation = ideal - estimate_mm_;
+  // Along the path, a bias and a timing error look the same (10 ms of execution lag is 1 mm at
+  // 100 mm/s), and a timing error learned as bias turns into a path error at the next corner.
+  // So while moving, the along-path part is learned kAlongPathWeight as fast as the part
+  // across the path; at rest, all of it.
+  Entry before{};
+  if (lookup(frame_time_s - kDirectionWindow_s, before)) {
+    const Eigen::Vector2d v = (then.planned_mm - before.planned_mm) / kDirectionWindow_s;
+    if (v.norm() > kRestSpeed_mm_s) {
+      const Eigen::Vector2d t = v.normalized();
+      const double along = t.dot(innovation);
+      innovation += (kAlongPathWeight - 1.0) * along * t;
+    }
+  }
   const bool consistent = previous_valid_ && (ideal - previous_ideal_mm_).norm() <= cfg_.outlier_gate_mm;
   previous_ideal_mm_ = ideal;
   previous_valid_ = true;
@@ -73,10 +101,10 @@ ServoVerdict VisualServo::on_measurement(double frame_time_s, const Eigen::Vecto
     ++stats_.outliers;
     return ServoVerdict::outlier;
   }
-  correction_mm_ += cfg_.path_gain * innovation;
-  const double n = correction_mm_.norm();
+  estimate_mm_ += cfg_.path_gain * innovation;
+  const double n = estimate_mm_.norm();
   saturated_ = n > cfg_.max_correction_mm;
-  if (saturated_) correction_mm_ *= cfg_.max_correction_mm / n;
+  if (saturated_) estimate_mm_ *= cfg_.max_correction_mm / n;
   stats_.last_error_mm = (then.planned_mm - measured_mm).norm();
   ++stats_.applied;
   last_good_s_ = now_s;

@@ -13,6 +13,12 @@ void parse_calibration_section(YamlMap& m, CalibrationConfig& out) {
   }
   m.read("camera_sigma_mm", out.camera_sigma_mm, Range{1e-6, 1000});
   m.read("cable_sigma_mm", out.cable_sigma_mm, Range{1e-6, 1000});
+  if (m.read("cable_model", out.cable_model)) {
+    if (out.cable_model != "rigid" && out.cable_model != "spring") {
+      m.fail("cable_model", "expected one of rigid, spring; got '" + out.cable_model + "'");
+    }
+  }
+  m.read("cable_stiffness_N_per_mm", out.cable_stiffness_N_per_mm, Range{1e-3, 1e9});
   m.read("robust_loss_scale", out.robust_loss_scale, Range{0.1, 1000});
   m.read("outlier_threshold_sigma", out.outlier_threshold_sigma, Range{1, 1e6});
   m.read("fit_pulley_radius", out.fit_pulley_radius);

@@ -15,6 +15,8 @@ void parse_servo_section(YamlMap& m, ServoConfig& out) {
   m.read("lost_timeout_s", out.lost_timeout_s, Range{0.01, 3600});
   m.read("settle_s", out.settle_s, Range{0.0, 60});
   m.read("calibration_poses", out.calibration_poses, Range{4, 1000});
+  m.read("calibration_slack_mm", out.calibration_slack_mm, Range{0, 500});
+  m.read("calibration_pull_mm", out.calibration_pull_mm, Range{0, 100});
   m.finish();
 }
 

@@ -4,6 +4,12 @@
 
 namespace cdpr {
 
+const std::array<const char*, 7>& sim_camera_scenes() {
+  // Mirrors sim::frame_set_categories(); core may not include sim/, a sim test checks they agree.
+  static const std::array<const char*, 7> all{"clean", "noisy", "distortion", "tilt", "distractors", "dim", "parallax"};
+  return all;
+}
+
 void parse_sim_section(YamlMap& m, SimConfig& out) {
   int seed = static_cast<int>(out.seed);
   if (m.read("seed", seed, Range{0, 2147483647})) out.seed = static_cast<std::uint64_t>(seed);
@@ -31,6 +37,27 @@ void parse_sim_section(YamlMap& m, SimConfig& out) {
     g->read("zero_length_error_mm", out.true_geometry.zero_length_error_mm, Range{-100, 100});
     g->read("cable_stiffness_N_per_mm", out.true_geometry.cable_stiffness_N_per_mm, Range{1, 1e7});
     g->finish();
+  }
+  if (auto c = m.map("camera")) {
+    if (c->read("scene", out.camera.scene)) {
+      bool known = false;
+      std::string list;
+      for (const char* s : sim_camera_scenes()) {
+        known = known || out.camera.scene == s;
+        if (!list.empty()) list.append(", ");
+        list.append(s);
+      }
+      if (!known) {
+        std::string why = "expected one of ";
+        why.append(list).append("; got '").append(out.camera.scene).append("'");
+        c->fail("scene", why);
+      }
+    }
+    c->read("jpeg_quality", out.camera.jpeg_quality, Range{1, 100});
+    c->read("rate_hz", out.camera.rate_hz, Range{0, 1000});
+    if (!(out.camera.rate_hz > 0)) c->fail("rate_hz", "must be positive");
+    c->read("latency_s", out.camera.latency_s, Range{0, 10});
+    c->finish();
   }
   m.finish();
 }

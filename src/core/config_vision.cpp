@@ -41,6 +41,8 @@ void parse_vision_section(YamlMap& m, VisionConfig& out) {
   m.read("refine_luma", out.refine_luma);
   m.read("tracking", out.tracking);
   m.read("tracking_margin_px", out.tracking_margin_px, Range{4, 500});
+  m.read("fixed_moved_px", out.fixed_moved_px, Range{0.01, 10});
+  m.read("fixed_refit_frames", out.fixed_refit_frames, Range{1, 100000});
   for (std::size_t i = 0; i < out.fixed_landmarks.size(); ++i) {
     for (std::size_t j = 0; j < i; ++j) {
       if (out.fixed_landmarks[i].name == out.fixed_landmarks[j].name) {

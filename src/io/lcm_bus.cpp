@@ -3,6 +3,7 @@
 #include <lcm/lcm.h>
 #include <poll.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -151,19 +152,103 @@ bool read_i32(std::span<const std::uint8_t> d, std::size_t at, std::int32_t& out
   out = static_cast<std::int32_t>(v);
   return true;
 }
+
+// Walks an encoded message field by field (the layouts of lcm/*.lcm: hash first, nested types
+// inline without their hash, strings as i32 length including the NUL, booleans one byte).
+// Running out of data is not this check's business (decode() reports truncation): the walk
+// then stops and the message counts as plausible; only a count or string length that cannot
+// fit in what is left makes it implausible. The layouts below must follow lcm/*.lcm: a field
+// added before a count shifts it (LcmMessages.CorruptCountsOfReceivedTypesAreErrors catches that).
+class Walk {
+ public:
+  explicit Walk(std::span<const std::uint8_t> d) : d_(d), at_(8) {}
+  bool ok() const { return !bad_; }
+  void skip(std::size_t n) {
+    if (ended_ || bad_) return;
+    if (n > d_.size() - std::min(at_, d_.size())) {
+      ended_ = true;
+      return;
+    }
+    at_ += n;
+  }
+  void string() {
+    std::int32_t len = 0;
+    if (!next_i32(len)) return;
+    if (len < 1 || static_cast<std::size_t>(len) > remaining()) {
+      bad_ = true;
+      return;
+    }
+    at_ += static_cast<std::size_t>(len);
+  }
+  /// Reads an array count whose elements take at least `min_bytes_each` (all arrays sized by it).
+  std::size_t count(std::size_t min_bytes_each) {
+    std::int32_t n = 0;
+    if (!next_i32(n)) return 0;
+    if (n < 0 || static_cast<std::size_t>(n) > remaining() / min_bytes_each) {
+      bad_ = true;
+      return 0;
+    }
+    return static_cast<std::size_t>(n);
+  }
+
+ private:
+  std::size_t remaining() const { return d_.size() - at_; }
+  bool next_i32(std::int32_t& out) {
+    if (ended_ || bad_) return false;
+    if (!read_i32(d_, at_, out)) {
+      ended_ = true;
+      return false;
+    }
+    at_ += 4;
+    return true;
+  }
+  std::span<const std::uint8_t> d_;
+  std::size_t at_;
+  bool ended_ = false;
+  bool bad_ = false;
+};
+
+constexpr std::size_t kPose = 16;                      // pose2_t: two doubles
+constexpr std::size_t kLandmarkMin = 4 + 1 + 8 + 16 + 64;  // landmark_t with an empty name
+constexpr std::size_t kThreadHealthMin = 4 + 1 + 3 * 8 + 2 * 8;
+
 }  // namespace
 
 bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> data) {
-  if (type_name != "command_t") return true;
-  // command_t: hash(8) utime(8) id(8) name(i32 len + bytes) arg_count(i32) args(8 each) text...
-  std::size_t at = 24;
-  std::int32_t name_len = 0;
-  if (!read_i32(data, at, name_len)) return true;  // too short: decode() reports it
-  if (name_len < 1 || static_cast<std::size_t>(name_len) > data.size()) return false;
-  at += 4 + static_cast<std::size_t>(name_len);
-  std::int32_t count = 0;
-  if (!read_i32(data, at, count)) return true;
-  return count >= 0 && static_cast<std::size_t>(count) * 8 <= data.size() - (at + 4);
+  Walk w(data);
+  if (type_name == "command_t") {
+    w.skip(16);  // utime, id
+    w.string();  // name
+    w.count(8);  // args
+  } else if (type_name == "command_ack_t") {
+    w.skip(16);  // utime, id
+    w.string();  // name
+    w.skip(3);   // accepted, done, succeeded
+    w.string();  // reason
+    w.count(8);  // error_mm
+  } else if (type_name == "state_t") {
+    w.skip(16);  // utime, sequence
+    w.string();  // mode
+    w.string();  // fault
+    w.skip(8 + 1 + 8);                                 // active_command_id, homed, calibration_generation
+    w.skip(3 * kPose + 1 + 16 + 8 + kPose);            // commanded ... correction
+    w.count(3 * 8);                                    // cable_length_mm, target_steps, reported_steps
+  } else if (type_name == "landmarks_t") {
+    w.skip(24);  // utime, frame_utime, frame_sequence
+    w.string();  // mode
+    w.skip(8);   // vision_time_s
+    w.count(kLandmarkMin);
+  } else if (type_name == "health_t") {
+    w.skip(8 * 8);  // utime ... latency_max_s
+    w.count(kThreadHealthMin);
+  } else if (type_name == "calibration_t") {
+    w.skip(8);   // utime
+    w.string();  // source
+    w.skip(1);   // applied
+    w.string();  // reason
+    w.count(kPose + 16 + 8 + 8 + 8);
+  }
+  return w.ok();
 }
 
 }  // namespace lcm_detail

@@ -39,13 +39,14 @@ WorkspaceCheck check_pose_geometry(const RobotModel& model, const Eigen::Vector2
   const double inside = distance_inside_anchor_polygon_mm(model, p);
   const double margin = model.robot().workspace_margin_mm;
   if (inside < margin) {
-    return {false, fmt("pose (%.3f, %.3f) mm is %.3f mm from the anchor polygon's edge", p.x(), p.y(), inside) +
+    return {false, fmt("pose (%.3f, %.3f) mm is outside the workspace: %.3f mm from the anchor polygon's edge",
+                       p.x(), p.y(), inside) +
                        fmt(" (margin %.3f mm)", margin)};
   }
   const CableLengths l = model.lengths_mm(p);
   for (int i = 0; i < kCables; ++i) {
     if (l[i] < model.robot().cable_min_mm || l[i] > model.robot().cable_max_mm) {
-      return {false, "cable " + std::to_string(i + 1) +
+      return {false, "outside the workspace: cable " + std::to_string(i + 1) +
                          fmt(" length %.3f mm is outside [%.3f, %.3f] mm", l[i], model.robot().cable_min_mm,
                              model.robot().cable_max_mm)};
     }

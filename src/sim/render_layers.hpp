@@ -13,6 +13,12 @@
 
 namespace cdpr::sim::detail {
 
+/// A closed world polygon in pixels. Perspective keeps straight lines straight, so without lens
+/// distortion the corners suffice; with it, edges are cut into pieces of about 1 px so the
+/// polygon follows the curved image of each edge to ~1e-5 px. Fails on a point behind the camera.
+Result<void> project_outline(const CameraModel& cam, const std::vector<Eigen::Vector3d>& world,
+                             std::vector<Eigen::Vector2d>& out);
+
 /// Linear BGR sensor values (0..255 scale), rows packed.
 struct Canvas {
   int width = 0;

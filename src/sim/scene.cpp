@@ -11,6 +11,8 @@
 
 namespace cdpr::sim {
 
+using detail::project_outline;
+
 namespace {
 
 using detail::SceneRng;
@@ -60,24 +62,6 @@ Poly3 strip(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double w) {
   return {a - n3, b - n3, b + n3, a + n3};
 }
 
-// The world outline in pixels. Perspective keeps straight lines straight, so without lens
-// distortion the corners suffice; with it, edges are cut into pieces of about 1 px so the
-// polygon follows the curved image of each edge to ~1e-5 px.
-Result<void> project_outline(const CameraModel& cam, const Poly3& world, std::vector<Eigen::Vector2d>& out) {
-  out.clear();
-  const bool curved = cam.intrinsics().has_distortion();
-  for (std::size_t i = 0; i < world.size(); ++i) {
-    const Eigen::Vector3d& a = world[i];
-    const Eigen::Vector3d& b = world[(i + 1) % world.size()];
-    if (cam.depth_mm(a) <= 1.0) return fail("a scene point is behind the camera");
-    const Eigen::Vector2d pa = cam.project(a);
-    int n = 1;
-    if (curved) n = std::clamp(static_cast<int>(std::ceil((cam.project(b) - pa).norm())), 1, 4096);
-    out.push_back(pa);
-    for (int k = 1; k < n; ++k) out.push_back(cam.project(a + (b - a) * (static_cast<double>(k) / n)));
-  }
-  return {};
-}
 
 LandmarkTruth square_truth(const CameraModel& cam, const std::string& name, double size_mm,
                            const Eigen::Vector3d& c) {
@@ -191,6 +175,23 @@ Result<Layout> make_layout(const SceneSpec& spec, const Eigen::Vector2d& effecto
 }
 
 }  // namespace
+
+Result<void> detail::project_outline(const CameraModel& cam, const std::vector<Eigen::Vector3d>& world,
+                                     std::vector<Eigen::Vector2d>& out) {
+  out.clear();
+  const bool curved = cam.intrinsics().has_distortion();
+  for (std::size_t i = 0; i < world.size(); ++i) {
+    const Eigen::Vector3d& a = world[i];
+    const Eigen::Vector3d& b = world[(i + 1) % world.size()];
+    if (cam.depth_mm(a) <= 1.0) return fail("a scene point is behind the camera");
+    const Eigen::Vector2d pa = cam.project(a);
+    int n = 1;
+    if (curved) n = std::clamp(static_cast<int>(std::ceil((cam.project(b) - pa).norm())), 1, 4096);
+    out.push_back(pa);
+    for (int k = 1; k < n; ++k) out.push_back(cam.project(a + (b - a) * (static_cast<double>(k) / n)));
+  }
+  return {};
+}
 
 Result<SceneTruth> scene_truth(const SceneSpec& spec, const Eigen::Vector2d& effector_mm) {
   auto l = make_layout(spec, effector_mm);

@@ -46,6 +46,72 @@ std::array<Point2, 4> world_corners(Point2 c, double size) {
   return {Point2{c.x - h, c.y - h}, Point2{c.x + h, c.y - h}, Point2{c.x + h, c.y + h}, Point2{c.x - h, c.y + h}};
 }
 
+// The per-frame check of a kept fixed landmark: along each side, kCheckColumns short profiles
+// across the edge (bilinear, 1 px apart, starting from the kept corners), and per profile the
+// area of the normalised signal q = (e - out) / (in - out) over the edge window, with the side's
+// levels (medians over its profiles, so a cable across a few of them does not move them). An
+// edge that moves outward by d px adds d to that area (exactly, for an edge whose blur fits in
+// the window), whatever the light: a uniform gain or offset cancels in q. Compared with the
+// areas of the frame the fit came from, half a side at a time (median over its profiles: a
+// rotation moves the halves apart, a crossing cable spoils only a few).
+constexpr int kCheckColumns = 16;
+using EdgeAreas = std::array<double, 4 * kCheckColumns>;
+
+template <class Signal>
+bool edge_areas(const Signal& sig, const std::array<Point2, 4>& q, double window_px, EdgeAreas& area) {
+  constexpr double kMinCheckContrast = 20.0;  // excess red units, as the edge locator's
+  const int hw = static_cast<int>(std::ceil(window_px));
+  const double level_d = hw + 2.0;
+  std::array<double, kCheckColumns> in, out, in_s, out_s;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Point2 a = q[k], b = q[(k + 1) % 4];
+    const double L = std::hypot(b.x - a.x, b.y - a.y);
+    if (!(L > 8 * level_d)) return false;
+    const double ux = (b.x - a.x) / L, uy = (b.y - a.y) / L, nx = uy, ny = -ux;  // outward
+    // Away from the corners, where the other side's edge enters the profile.
+    const double t0 = level_d + 2, span = L - 2 * t0;
+    for (int j = 0; j < kCheckColumns; ++j) {
+      const double t = t0 + span * (j + 0.5) / kCheckColumns;
+      const double bx = a.x + ux * t, by = a.y + uy * t;
+      double e_in, e_out;
+      if (!sig.sample(bx - nx * level_d, by - ny * level_d, e_in) || !sig.sample(bx + nx * level_d, by + ny * level_d, e_out)) {
+        return false;
+      }
+      double sum = 0;  // the profile between the two level points: inside the signal's box
+      for (int d = -hw; d <= hw; ++d) sum += sig.at(bx + nx * d, by + ny * d);
+      in[static_cast<std::size_t>(j)] = e_in;
+      out[static_cast<std::size_t>(j)] = e_out;
+      area[k * kCheckColumns + static_cast<std::size_t>(j)] = sum;
+    }
+    in_s = in;
+    out_s = out;
+    auto mid = [](std::array<double, kCheckColumns>& v) {
+      std::nth_element(v.begin(), v.begin() + kCheckColumns / 2, v.end());
+      return v[kCheckColumns / 2];
+    };
+    const double lin = mid(in_s), lout = mid(out_s), c = lin - lout;
+    if (!(std::abs(c) > kMinCheckContrast)) return false;
+    for (std::size_t j = 0; j < kCheckColumns; ++j) {
+      double& v = area[k * kCheckColumns + j];
+      v = (v - (2 * hw + 1) * lout) / c;
+    }
+  }
+  return true;
+}
+
+// Largest shift, px, of any half side between two sets of edge areas (median over its profiles).
+double max_edge_shift(const EdgeAreas& now, const EdgeAreas& ref) {
+  constexpr std::size_t kHalf = kCheckColumns / 2;
+  double m = 0;
+  std::array<double, kHalf> dv;
+  for (std::size_t h = 0; h < 4 * kCheckColumns; h += kHalf) {
+    for (std::size_t j = 0; j < kHalf; ++j) dv[j] = now[h + j] - ref[h + j];
+    std::nth_element(dv.begin(), dv.begin() + kHalf / 2, dv.end());
+    m = std::max(m, std::abs(dv[kHalf / 2]));
+  }
+  return m;
+}
+
 }  // namespace
 
 struct LandmarkDetector::Impl {
@@ -65,6 +131,18 @@ struct LandmarkDetector::Impl {
   std::vector<Point2> track_velocity;
   std::vector<SquareFit> track_fit;
   bool tracking_valid = false;
+
+  // Fixed landmarks in tracking mode: they do not move in a fixed camera's frames, so their last
+  // full fit is kept and only checked per frame (edge_areas on the excess red from the kept
+  // corners, compared with the same check on the frame the fit came from: both start from the
+  // same quadrilateral, so the comparison has no bias between signals or passes). A side that
+  // moved by more than vision.fixed_moved_px (camera bumped), or a fit older than
+  // vision.fixed_refit_frames frames, is refitted as before.
+  std::vector<SquareFit> fixed_kept;
+  std::vector<EdgeAreas> fixed_ref;
+  std::vector<int> fixed_age;        // frames since the kept fit (staggered, may start negative)
+  std::vector<char> fixed_ref_ok;    // the reference check succeeded
+  long fixed_refits = 0;
 
   // Mode scale on YCbCr input: the starting method works on BGR.
   cv::Mat ycrcb, bgr, cb_up, cr_up;
@@ -98,27 +176,43 @@ struct LandmarkDetector::Impl {
   bool refine(const Signal& sig, const Luma& luma, const std::array<Point2, 4>& coarse, SquareFit& f,
               bool fine_only = false) {
     SquareFit first;
-    const double chroma_step = fine_only ? kChromaTrackStepPx : kChromaFullStepPx;
+    // Full frame: every chroma column or row (2 px on 4:2:0 planes, 1 px on BGR).
+    const double chroma_step = fine_only ? kChromaTrackStepPx : 1.0 / std::min(sig.gsx(), sig.gsy());
     if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only, chroma_step)) return false;
     if (!cfg.refine_luma) {
       f = first;
     } else {
-      refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f, kLumaStepPx);
+      refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f, kLumaStepPx, sig.gsx() < 1 || sig.gsy() < 1);
     }
     if (square_model) constrain_to_square(f, square_sx, square_sy, square_pp, camp());
     return true;
   }
 
-  // Spacing of the fine pass's profiles along a side, px. The chroma line gets weight 1 against
-  // luma's 8 where luma steps (refine.cpp), so sparse chroma profiles cost no accuracy on
-  // data/frames (every 2, 2.5, 3 or 4 px in tracking, 2 or 3 px full frame: all within the
-  // bounds, corner RMS within ~0.01 px of every px). Luma stays at every px: sparser luma is not
-  // robust there (every 1.5, 2 and 4 px break the dim/noisy bounds; 3 px passes by chance).
-  static constexpr double kChromaTrackStepPx = 3.0, kChromaFullStepPx = 2.0, kLumaStepPx = 1.0;
+  // Spacing of the fine pass's profiles along a side, px. Full frame: chroma at every sample of
+  // its plane (every 2 px on 4:2:0; every px on BGR, where full-resolution chroma is the better
+  // signal, see refine_merge). Tracking: every 3 px; on JPEG chroma the line gets weight 1
+  // against luma's 8 where luma steps, so sparse chroma profiles cost no accuracy on data/frames
+  // (every 2, 2.5, 3 or 4 px: all within the bounds, corner RMS within ~0.01 px of every px).
+  // Luma stays at every px: sparser luma is not robust there (every 1.5, 2 and 4 px break the
+  // dim/noisy bounds; 3 px passes by chance).
+  static constexpr double kChromaTrackStepPx = 3.0, kLumaStepPx = 1.0;
   // Fronto-parallel measurement modes see every landmark as a square (see constrain_to_square).
   bool square_model = false;
   double square_sx = 1, square_sy = 1;
   Point2 square_pp{0, 0};
+
+  template <class Signal>
+  bool check_fixed(const Signal& sig, const SquareFit& kept, EdgeAreas& areas) const {
+    return edge_areas(sig, kept.corners_px, cfg.edge_window_px, areas);
+  }
+
+  // Keeps track_fit[i] (a fresh full fit of fixed landmark i) and its reference check.
+  template <class Signal>
+  void keep_fixed(const Signal& sig, std::size_t i, int age) {
+    fixed_kept[i] = track_fit[i];
+    fixed_ref_ok[i] = check_fixed(sig, fixed_kept[i], fixed_ref[i]) ? 1 : 0;
+    fixed_age[i] = age;
+  }
 
   template <class Signal, class Luma, class Build>
   void run(const Signal& sig, const Luma& luma, int width, int height, Build build) {
@@ -169,6 +263,13 @@ struct LandmarkDetector::Impl {
     }
     track_fit[nf] = cands[static_cast<std::size_t>(assign.effector)];
     for (std::size_t i = 0; i <= nf; ++i) track_velocity[i] = {0, 0};
+    if (cfg.tracking) {
+      // Staggered ages: the periodic refits of different landmarks fall on different frames.
+      const int every = cfg.fixed_refit_frames;
+      for (std::size_t i = 0; i < nf; ++i) {
+        keep_fixed(sig, i, -static_cast<int>(static_cast<long>(i) * every / static_cast<long>(nf)));
+      }
+    }
     return true;
   }
 
@@ -181,8 +282,16 @@ struct LandmarkDetector::Impl {
 
   template <class Signal, class Luma, class Build>
   bool track(const Signal& sig, const Luma& luma, int width, int height, Build build) {
-    const std::size_t n = cfg.fixed_landmarks.size() + 1;
+    const std::size_t nf = cfg.fixed_landmarks.size(), n = nf + 1;
     for (std::size_t i = 0; i < n; ++i) {
+      if (i < nf && fixed_ref_ok[i] && ++fixed_age[i] < cfg.fixed_refit_frames) {
+        EdgeAreas now;
+        if (check_fixed(sig, fixed_kept[i], now) && max_edge_shift(now, fixed_ref[i]) <= cfg.fixed_moved_px) {
+          track_fit[i] = fixed_kept[i];
+          continue;
+        }
+      }
+      if (i < nf) ++fixed_refits;
       std::array<Point2, 4> q = track_quad[i];
       double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
       for (auto& p : q) {
@@ -200,6 +309,7 @@ struct LandmarkDetector::Impl {
           const Point2 before = track_fit[i].center_px;
           track_velocity[i] = i + 1 == n ? Point2{f.center_px.x - before.x, f.center_px.y - before.y} : Point2{0, 0};
           track_fit[i] = f;
+          if (i < nf) keep_fixed(sig, i, 0);
           continue;
         }
       }
@@ -224,6 +334,7 @@ struct LandmarkDetector::Impl {
       const Point2 before = track_fit[i].center_px;
       track_velocity[i] = i + 1 == n ? Point2{f.center_px.x - before.x, f.center_px.y - before.y} : Point2{0, 0};
       track_fit[i] = f;
+      if (i < nf) keep_fixed(sig, i, 0);
     }
     return true;
   }
@@ -370,6 +481,10 @@ Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::
   impl->track_quad.resize(nf + 1);
   impl->track_velocity.resize(nf + 1);
   impl->track_fit.resize(nf + 1);
+  impl->fixed_kept.resize(nf);
+  impl->fixed_ref.resize(nf);
+  impl->fixed_age.assign(nf, 0);
+  impl->fixed_ref_ok.assign(nf, 0);
   impl->scratch.reserve(4096);
   return LandmarkDetector(std::move(impl));
 }
@@ -380,6 +495,7 @@ LandmarkDetector& LandmarkDetector::operator=(LandmarkDetector&&) noexcept = def
 LandmarkDetector::~LandmarkDetector() = default;
 
 void LandmarkDetector::reset_tracking() { impl_->tracking_valid = false; }
+long LandmarkDetector::fixed_refits() const { return impl_->fixed_refits; }
 std::string_view LandmarkDetector::mode() const { return mode_name(impl_->mode); }
 
 const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {

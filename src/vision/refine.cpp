@@ -24,6 +24,12 @@ constexpr double kLumaWeight = 8.0;
 // weight ramps in between these ratios of luma to chroma step (red on a dark pulley: ~0.31,
 // on the white platform: ~1).
 constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
+// The 8 : 1 rule is for coarse chroma. Full-resolution chroma (an uncompressed BGR image) has no
+// correlated errors beyond its spread, and excess red steps 3x more than luma on a dark pulley,
+// so there the lines are weighted by their inverse variances (capped at 8 : 1): on noisy renders
+// luma's 8 : 1 tilted the pulley landmarks' lines by 2 mrad (0.07 px at the corners).
+// Ratio of chroma's to luma's edge slope from which chroma counts as full resolution (ramp).
+constexpr double kSharpCoarse = 0.92, kSharpFull = 0.97;
 constexpr int kMinInliers = 8;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
 
@@ -35,26 +41,43 @@ double median_inplace(std::vector<double>& v, std::size_t n) {
 
 // Weighted total least squares line through pts[0..n) (weights w).
 bool fit_tls(const std::vector<Point2>& pts, const std::vector<double>& w, std::size_t n, Line& l) {
-  double sw = 0, mx = 0, my = 0;
+  if (n == 0) return false;
+  // One pass of moments about the first point (an edge point: the spread about it is that of
+  // the side, so centring afterwards loses no precision that matters).
+  const double x0 = pts[0].x, y0 = pts[0].y;
+  double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    sw += w[i];
-    mx += w[i] * pts[i].x;
-    my += w[i] * pts[i].y;
+    const double dx = pts[i].x - x0, dy = pts[i].y - y0, wi = w[i];
+    sw += wi;
+    sx += wi * dx;
+    sy += wi * dy;
+    sxx += wi * dx * dx;
+    sxy += wi * dx * dy;
+    syy += wi * dy * dy;
   }
   if (sw <= 0) return false;
-  mx /= sw;
-  my /= sw;
-  double sxx = 0, sxy = 0, syy = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = pts[i].x - mx, dy = pts[i].y - my;
-    sxx += w[i] * dx * dx;
-    sxy += w[i] * dx * dy;
-    syy += w[i] * dy * dy;
+  const double ax = sx / sw, ay = sy / sw;
+  const double mx = x0 + ax, my = y0 + ay;
+  sxx -= sx * ax;
+  sxy -= sx * ay;
+  syy -= sy * ay;
+  // Normal = eigenvector of the smaller eigenvalue of the scatter matrix. The line's direction
+  // is theta = atan2(2 sxy, sxx - syy) / 2 in (-pi/2, pi/2]; its cosine and sine by half-angle
+  // formulas (no trigonometric calls: this runs ~30 times per landmark), each from the better
+  // conditioned of the two, the sign as atan2 gives it.
+  const double a = sxx - syy, b = 2 * sxy, r = std::sqrt(a * a + b * b);
+  double cos_t = 1, sin_t = 0;
+  if (r > 0) {
+    if (a >= 0) {
+      cos_t = std::sqrt(0.5 * (1 + a / r));
+      sin_t = b / (2 * r * cos_t);
+    } else {
+      sin_t = std::copysign(std::sqrt(0.5 * (1 - a / r)), b);
+      cos_t = b / (2 * r * sin_t);
+    }
   }
-  // Normal = eigenvector of the smaller eigenvalue of the scatter matrix.
-  const double theta = 0.5 * std::atan2(2 * sxy, sxx - syy);  // direction of the line
-  l.nx = -std::sin(theta);
-  l.ny = std::cos(theta);
+  l.nx = -sin_t;
+  l.ny = cos_t;
   l.c = l.nx * mx + l.ny * my;
   return true;
 }
@@ -78,7 +101,12 @@ bool fit_line_robust(RefineScratch& s, std::size_t n, Line& l, double& sigma, in
       s.w[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
       if (s.w[i] > 0) ++inliers;
     }
+    const Line before = l;
     if (inliers < kMinInliers || !fit_tls(s.pts, s.w, n, l)) return false;
+    // Converged: the line moved by less than 1e-4 px (offset) and 1e-7 rad (< 1e-5 px at a
+    // corner): ~1000x below the edge noise, and the next steps would move it less still. (Fewer
+    // iterations than a 1e-6 px limit: the IRLS was about a sixth of tracking's time.)
+    if (std::abs(l.c - before.c) < 1e-4 && std::abs(l.nx - before.nx) + std::abs(l.ny - before.ny) < 1e-7) break;
   }
   return true;
 }
@@ -108,63 +136,98 @@ void fit_trend(const std::vector<double>& t, const std::vector<double>& v, std::
   fit(a, b, std::max(3 * mad, 1.0));
 }
 
-// Integral of the piecewise-linear profile e sampled at d_i = -R + i h, from prefix sums of its
-// trapezoids (P[i] = integral from -R to d_i): O(1) per window instead of a loop over samples.
-struct ProfileIntegral {
+// A profile across an edge: samples e[i] at normal distances d_i = d0 + i h (outward), read
+// as the piecewise-linear function through them. Its integral comes from prefix sums of the
+// trapezoids (P[i] = integral from d0 to d_i): O(1) per window instead of a loop over samples.
+struct Profile {
   const double* e;
   const double* P;
   int K;
-  double R;
-  double at(double x) const {  // integral from -R to x, x in [-R, R]
-    const double u = (x + R) / kStepAcross;
-    const int i = std::clamp(static_cast<int>(u), 0, K - 2);
+  double d0, h, inv_h;
+  // Callers stay within [d0, d0 + (K - 1) h], so u >= 0 and only the top end needs a clamp.
+  double value(double x) const {
+    const double u = (x - d0) * inv_h;
+    const int i = std::min(static_cast<int>(u), K - 2);
     const double f = u - i;
-    return P[i] + kStepAcross * f * (e[i] + 0.5 * f * (e[i + 1] - e[i]));
+    return e[i] + f * (e[i + 1] - e[i]);
   }
-  // Integral over [lo, hi] of q = (e - out) / (in - out).
-  double q_area(double lo, double hi, double in, double out) const {
-    return ((at(hi) - at(lo)) - out * (hi - lo)) / (in - out);
+  double at(double x) const {  // integral from d0 to x
+    const double u = (x - d0) * inv_h;
+    const int i = std::min(static_cast<int>(u), K - 2);
+    const double f = u - i;
+    return P[i] + h * f * (e[i] + 0.5 * f * (e[i + 1] - e[i]));
+  }
+  // Integral over [lo, hi] of q = (e - out) / (in - out), given inv_c = 1 / (in - out) (a
+  // multiplication: the division was on the critical path of every window iteration).
+  double q_area(double lo, double hi, double out, double inv_c) const {
+    return ((at(hi) - at(lo)) - out * (hi - lo)) * inv_c;
   }
 };
 
-// Edge position along the profile: first the area over the whole profile, then the area over a
-// window of half width w re-centred on the estimate. For any symmetric blur the area over a
-// window centred on the edge is exactly w, so the fixed point is unbiased, while the noise of
-// samples far from the edge (texture, sensor noise) no longer enters.
-bool locate_edge(const double* e, int K, double R, double in, double out, double w, double& d) {
-  constexpr int kMaxK = 128;  // edge_window_px <= 10: K <= 69
-  if (K > kMaxK) return false;
+// Edge position along the profile (which covers at least [-R, R]): first the area over
+// [-R, R], then the area over a window of half width w re-centred on the estimate. For any
+// symmetric blur the area over a window centred on the edge is exactly w, so the fixed point is
+// unbiased, while the noise of samples far from the edge (texture, sensor noise) no longer enters.
+bool locate_edge(const double* e, int K, double d0, double h, double R, double in, double out, double w, double& d,
+                 double& slope) {
+  constexpr int kMaxK = 128;
+  if (K > kMaxK || K < 2) return false;
   double P[kMaxK];
   P[0] = 0;
-  for (int i = 1; i < K; ++i) P[i] = P[i - 1] + 0.5 * kStepAcross * (e[i - 1] + e[i]);
-  const ProfileIntegral I{e, P, K, R};
-  d = -R + I.q_area(-R, R, in, out);
+  for (int i = 1; i < K; ++i) P[i] = P[i - 1] + 0.5 * h * (e[i - 1] + e[i]);
+  const Profile I{e, P, K, d0, h, 1.0 / h};
+  const double inv = 1.0 / (in - out);
+  d = -R + I.q_area(-R, R, out, inv);
   for (int it = 0; it < 3; ++it) {
     const double lo = d - w, hi = d + w;
     if (lo < -R || hi > R) return false;
-    d = lo + I.q_area(lo, hi, in, out);
+    const double next = lo + I.q_area(lo, hi, out, inv);
+    // Each step shrinks the error ~5x or better (w covers most of the blur), so after a step
+    // below 1e-3 px the next would move d < 2e-4 px, far below any edge's noise (with 1e-4 the
+    // loop ran its third step on almost every profile; tracking is ~5 % faster with 1e-3).
+    const bool settled = std::abs(next - d) < 1e-3;
+    d = next;
+    if (settled) break;
   }
   if (!(d > -R + 1 && d < R - 1)) return false;
+  // Mean slope of q over the edge's central 2 px: how sharp the signal is (see refine_merge).
+  slope = ((I.value(d - 1) - out) - (I.value(d + 1) - out)) * inv / 2;
   // A clean blurred step is point-symmetric about its edge: q(d + x) + q(d - x) = 1. A cable or a
   // speck near the edge breaks that; such profiles are dropped before the line fit.
-  const double inv = 1.0 / (in - out);
-  auto q = [&](double x) {
-    const double u = (x + R) / kStepAcross;
-    const int i = std::clamp(static_cast<int>(u), 0, K - 2);
-    const double f = u - i;
-    return ((e[i] + f * (e[i + 1] - e[i])) - out) * inv;
-  };
+  // Checked every 0.5 px, or every half sample where samples are sparser (the interpolant is
+  // linear between samples).
+  const double step = std::max(kStepAcross, 0.5 * h);
+  // Only samples within the window and the levels' reach (w + 1.5 px) move the estimate; what
+  // lies beyond need not be symmetric.
+  const double reach = std::min(R - std::abs(d), w + 1.5);
+  const double two_out = 2 * out;
   double asym = 0;
   int n = 0;
-  for (double x = kStepAcross; d + x <= R && d - x >= -R; x += kStepAcross, ++n) asym += std::abs(q(d + x) + q(d - x) - 1);
+  for (double x = step; x <= reach; x += step, ++n) {
+    asym += std::abs((I.value(d + x) + I.value(d - x) - two_out) * inv - 1);
+  }
   return n > 0 && asym / n < kMaxAsymmetry;
 }
+
+// The mean of a profile over [c - 0.5, c + 0.5] (three samples of its interpolant): a level.
+[[gnu::always_inline]] inline double level_at(const double* e, int K, double d0, double h, double c) {
+  const double P0[2] = {0, 0};
+  const Profile I{e, P0, K, d0, h, 1.0 / h};
+  return (I.value(c - 0.5) + I.value(c) + I.value(c + 0.5)) / 3;
+}
+
+// Within this angle of an axis a side's profiles run along the signal's grid (columns across a
+// near-horizontal side, rows across a near-vertical one): every sample is one stored value, no
+// interpolation, half the samples of the 0.5 px normal profile. Along a column a straight blurred
+// edge is the same point-symmetric profile, stretched by 1 / |cos|, so it is located as exactly.
+constexpr double kGridCos = 0.866;  // cos 30 deg
 
 template <class Signal>
 bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, double half_window, double level_reach,
               double step_along, double min_contrast, bool sides_optional,
               const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out) {
-  const int K = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
+  // Profile storage stride: the 0.5 px normal profile is the longest kind.
+  const int Kmax = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
   out.samples = 0;
   out.inliers = 0;
   double sigma_sum = 0;
@@ -175,29 +238,78 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     const double ux = (b.x - a.x) / L, uy = (b.y - a.y) / L;
     const double nx = uy, ny = -ux;  // outward for TL, TR, BR, BL on screen
     const double margin = R + 2;
-    // Profiles across the edge (stored: their levels are fitted along the side first).
+    // Profiles across the edge (stored: their levels are fitted along the side first). Profile j
+    // has K_j samples at normal distances d0_j + i h; its point at distance d is
+    // (bx_j, by_j) + d (dir_x, dir_y).
     std::size_t np = 0;
-    const std::size_t max_profiles = std::min(s.pts.size(), s.prof.size() / static_cast<std::size_t>(K));
-    // First level sample: d = -level_reach - 0.5 .. -level_reach + 0.5.
-    const int level_i = std::max(0, static_cast<int>(std::lround((R - level_reach - 0.5) / kStepAcross)));
-    for (double t = margin; t <= L - margin && np < max_profiles; t += step_along) {
-      const double bx = a.x + ux * t, by = a.y + uy * t;
-      double* e = s.prof.data() + np * static_cast<std::size_t>(K);
-      // Both ends (padded by 1e-3 px against rounding) inside the signal's box: so is every sample
-      // between them, which are then read unchecked.
-      const double d_lo = -R - 1e-3, d_hi = -R + (K - 1) * kStepAcross + 1e-3;
-      double unused;
-      if (!sig.sample(bx + nx * d_lo, by + ny * d_lo, unused) || !sig.sample(bx + nx * d_hi, by + ny * d_hi, unused)) continue;
-      for (int i = 0; i < K; ++i) {
-        const double d = -R + i * kStepAcross;
-        e[i] = sig.at(bx + nx * d, by + ny * d);
-      }
+    const std::size_t max_profiles = std::min(s.pts.size(), s.prof.size() / static_cast<std::size_t>(Kmax));
+    double h = kStepAcross, dir_x = nx, dir_y = ny;
+    auto keep = [&](double t, double bx, double by, double d0, int K) {
+      const double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
       s.prof_t[np] = t;
+      s.prof_bx[np] = bx;
+      s.prof_by[np] = by;
+      s.prof_d0[np] = d0;
+      s.prof_k[np] = K;
       // Levels just beyond the centred window, not at the profile's far ends: nearby dark parts
       // (a pulley's rim a few px outside a landmark's corner) must not enter them.
-      s.prof_in[np] = (e[level_i] + e[level_i + 1] + e[level_i + 2]) / 3;
-      s.prof_out[np] = (e[K - 1 - level_i] + e[K - 2 - level_i] + e[K - 3 - level_i]) / 3;
+      s.prof_in[np] = level_at(e, K, d0, h, -level_reach);
+      s.prof_out[np] = level_at(e, K, d0, h, level_reach);
       ++np;
+    };
+    const bool horizontal = std::abs(ny) >= kGridCos, vertical = std::abs(nx) >= kGridCos;
+    if (horizontal || vertical) {
+      // Along-side axis ax (grid columns for a near-horizontal side), across axis cx.
+      const int ax = horizontal ? 0 : 1, cx = 1 - ax;
+      const double ua[2] = {ux, uy}, nn[2] = {nx, ny}, A[2] = {a.x, a.y};
+      const double gs[2] = {sig.gsx(), sig.gsy()};
+      const int gn[2] = {sig.gw(), sig.gh()};
+      const double ncx = std::abs(nn[cx]);
+      const int sgn = nn[cx] > 0 ? 1 : -1;
+      h = ncx / gs[cx];  // normal distance per grid step across
+      dir_x = cx == 0 ? sgn / ncx : 0.0;
+      dir_y = cx == 1 ? sgn / ncx : 0.0;
+      const double f0 = A[ax] + ua[ax] * margin, f1 = A[ax] + ua[ax] * (L - margin);
+      const double g_lo = (std::min(f0, f1) + 0.5) * gs[ax] - 0.5, g_hi = (std::max(f0, f1) + 0.5) * gs[ax] - 0.5;
+      const double g_step = std::max(1.0, step_along * std::abs(ua[ax]) * gs[ax]);
+      const double Rg = R / h;  // half length of the profile, grid steps
+      for (double g = std::ceil(g_lo); g <= g_hi && np < max_profiles; g += g_step) {
+        const int gi = static_cast<int>(std::floor(g + 0.5));
+        if (gi < 0 || gi >= gn[ax]) continue;
+        const double fa = (gi + 0.5) / gs[ax] - 0.5;  // full-resolution along coordinate
+        const double t = (fa - A[ax]) / ua[ax];
+        const double fc = A[cx] + ua[cx] * t;         // the coarse line's across coordinate
+        const double gc = (fc + 0.5) * gs[cx] - 0.5;
+        // Samples from the inside out, covering [-R, R].
+        const int lo = static_cast<int>(std::floor(gc - Rg)), hi = static_cast<int>(std::ceil(gc + Rg));
+        const int K = hi - lo + 1;
+        if (lo < 0 || hi >= gn[cx] || K > Kmax) continue;
+        const int r0 = sgn > 0 ? lo : hi;
+        const double d0 = sgn > 0 ? (lo - gc) * h : (gc - hi) * h;
+        double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
+        if (ax == 0) {
+          for (int i = 0; i < K; ++i) e[i] = sig.grid(gi, r0 + sgn * i);
+        } else {
+          for (int i = 0; i < K; ++i) e[i] = sig.grid(r0 + sgn * i, gi);
+        }
+        const double bx = ax == 0 ? fa : fc, by = ax == 0 ? fc : fa;
+        keep(t, bx, by, d0, K);
+      }
+    } else {
+      for (double t = margin; t <= L - margin && np < max_profiles; t += step_along) {
+        const double bx = a.x + ux * t, by = a.y + uy * t;
+        double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
+        // Both ends (padded by 1e-3 px against rounding) inside the signal's box: so is every
+        // sample between them, which are then read unchecked.
+        const double d_lo = -R - 1e-3, d_hi = -R + (Kmax - 1) * kStepAcross + 1e-3;
+        double unused;
+        if (!sig.sample(bx + nx * d_lo, by + ny * d_lo, unused) || !sig.sample(bx + nx * d_hi, by + ny * d_hi, unused)) continue;
+        for (int i = 0; i < Kmax; ++i) {
+          const double d = -R + i * kStepAcross;
+          e[i] = sig.at(bx + nx * d, by + ny * d);
+        }
+        keep(t, bx, by, -R, Kmax);
+      }
     }
     // A side without a usable step: fatal for the primary signal; for luma (sides_optional) the
     // side keeps its chroma line (contrast 0 gives it no weight in the merge).
@@ -212,6 +324,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     const double t_mid = 0.5 * L;
     out.contrast[k] = std::abs((ia + ib * t_mid) - (oa + ob * t_mid));
     std::size_t n = 0;
+    double slope_sum = 0;
     for (std::size_t j = 0; j < np; ++j) {
       const double t = s.prof_t[j];
       const double in = ia + ib * t, outv = oa + ob * t;
@@ -221,14 +334,16 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       // (The luma step is negative on a light background: compare with its magnitude.)
       const double tol = 0.35 * std::abs(contrast);
       if (std::abs(s.prof_in[j] - in) > tol || std::abs(s.prof_out[j] - outv) > tol) continue;
-      const double* e = s.prof.data() + j * static_cast<std::size_t>(K);
-      double d_edge;
-      if (!locate_edge(e, K, R, in, outv, half_window, d_edge)) continue;
-      Point2 p{a.x + ux * t + nx * d_edge, a.y + uy * t + ny * d_edge};
+      const double* e = s.prof.data() + j * static_cast<std::size_t>(Kmax);
+      double d_edge, slope;
+      if (!locate_edge(e, s.prof_k[j], s.prof_d0[j], h, R, in, outv, half_window, d_edge, slope)) continue;
+      slope_sum += slope;
+      Point2 p{s.prof_bx[j] + dir_x * d_edge, s.prof_by[j] + dir_y * d_edge};
       if (cam) p = cam->undistort(p);
       s.pts[n++] = p;
     }
     out.samples += static_cast<int>(np);
+    out.sharpness[k] = n > 0 ? slope_sum / static_cast<double>(n) : 0.0;
     double sigma = 0;
     int inl = 0;
     if (!fit_line_robust(s, n, lines[k], sigma, inl)) {
@@ -258,6 +373,10 @@ void RefineScratch::reserve(std::size_t n) {
   prof.resize(n * 48);
   prof_in.resize(n);
   prof_out.resize(n);
+  prof_bx.resize(n);
+  prof_by.resize(n);
+  prof_d0.resize(n);
+  prof_k.resize(n);
   res.resize(n);
   tmp.resize(n);
   w.resize(n);
@@ -299,12 +418,21 @@ bool finish_geometry(const std::array<Line, 4>& lines, const CameraIntrinsics* c
 
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
-                  RefineScratch& scratch, SquareFit& out, double step_along_px) {
+                  RefineScratch& scratch, SquareFit& out, double step_along_px, bool chroma_subsampled) {
   out = first;
   SquareFit second;
   std::array<Line, 4> lines;
   if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, step_along_px, kMinLumaContrast, true, cam, scratch, lines, second)) return;
   std::array<Line, 4> merged = first.lines;
+  // Is the chroma full resolution? Known coarse on subsampled planes; on BGR it may be a JPEG
+  // decode (chroma upsampled from half resolution: edges ~0.7 as steep as luma's on data/frames,
+  // 0.93 at most per landmark) or a true full-resolution image (0.97-1.03 on renders).
+  double full_res = 0;
+  if (!chroma_subsampled) {
+    double sharp = 0;
+    for (std::size_t k = 0; k < 4; ++k) sharp += 0.25 * first.sharpness[k] / std::max(second.sharpness[k], 1e-9);
+    full_res = std::clamp((sharp - kSharpCoarse) / (kSharpFull - kSharpCoarse), 0.0, 1.0);
+  }
   for (std::size_t k = 0; k < 4; ++k) {
     Line b = lines[k];
     const Line& a = first.lines[k];
@@ -312,7 +440,10 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     // Two measurements of one line, weighted by the signals' reliability (see kLumaWeight).
     const double sa = first.line_sigma_px[k], sb = second.line_sigma_px[k];
     const double ratio = second.contrast[k] / std::max(first.contrast[k], 1e-9);
-    const double wa = 1.0, wb = kLumaWeight * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
+    // Inverse-variance weight of luma where the chroma line is as good as its spread says.
+    const double iv = (sa * sa) / std::max(sb * sb, 1e-12);
+    const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv);
+    const double wa = 1.0, wb = luma_w * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
     if (wb <= 0) continue;  // merged[k] = the chroma line
     double nx = wa * a.nx + wb * b.nx, ny = wa * a.ny + wb * b.ny;
     const double norm = std::hypot(nx, ny);
@@ -355,9 +486,9 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
 template bool refine_square<CrSignal>(const CrSignal&, const std::array<Point2, 4>&, double,
                                       const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
 template void refine_merge<LumaSignal>(const LumaSignal&, const SquareFit&, double, const CameraIntrinsics*,
-                                       RefineScratch&, SquareFit&, double);
+                                       RefineScratch&, SquareFit&, double, bool);
 template void refine_merge<BgrLumaSignal>(const BgrLumaSignal&, const SquareFit&, double, const CameraIntrinsics*,
-                                          RefineScratch&, SquareFit&, double);
+                                          RefineScratch&, SquareFit&, double, bool);
 template bool refine_square<BgrSignal>(const BgrSignal&, const std::array<Point2, 4>&, double,
                                        const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
 

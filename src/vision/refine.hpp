@@ -1,5 +1,7 @@
 // Internal: sub-pixel square geometry. Along each side of a coarse quadrilateral, profiles of
-// the unclipped excess-red signal are taken across the edge; each profile's edge position is
+// the unclipped excess-red signal are taken across the edge (along the signal's own pixel
+// columns or rows for a side within 30 degrees of an axis, no interpolation; along the normal,
+// bilinear, otherwise); each profile's edge position is
 // its normalised area over a window re-centred on the edge (unbiased for any symmetric blur, and
 // it averages noise without taking in the texture far from the edge), with
 // the inside and outside levels fitted along the whole side (a straight trend: light gradients)
@@ -30,6 +32,7 @@ struct SquareFit {
   std::array<double, 4> line_sigma_px{};  ///< 1-sigma of each line's offset
   double edge_sigma_px = 0;               ///< robust spread of edge samples about their lines
   std::array<double, 4> contrast{};       ///< |inside - outside| level of each side, signal units
+  std::array<double, 4> sharpness{};      ///< mean slope of the normalised edge, 1/px (blur and resolution)
   double side_px = 0;                     ///< mean side (ideal image)
   double side_ratio = 0;                  ///< longest / shortest side
   int inliers = 0, samples = 0;
@@ -39,6 +42,8 @@ struct RefineScratch {
   std::vector<Point2> pts;
   std::vector<double> res, tmp, w;
   std::vector<double> prof_t, prof_in, prof_out;  ///< per profile along one side
+  std::vector<double> prof_bx, prof_by, prof_d0;  ///< its base point and first sample's distance
+  std::vector<int> prof_k;                         ///< its sample count
   std::vector<double> prof;                        ///< the profiles' samples, one after another
   void reserve(std::size_t n);
 };
@@ -54,11 +59,13 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
                    double fine_step_px = 1.0);
 
 /// Refines again on a second signal from `first`'s corners (e.g. full-resolution luma after
-/// chroma) and merges the two line sets side by side (luma weighted 8 : 1 where it steps clearly, see refine.cpp);
+/// chroma) and merges the two line sets side by side: where luma steps clearly, weighted 8 : 1
+/// for coarse chroma (`chroma_subsampled`, or a BGR image whose chroma edges are visibly softer
+/// than luma's: a JPEG decode), by inverse variance for full-resolution chroma (see refine.cpp).
 /// `out` = first when the second signal has no usable edges.
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
-                  RefineScratch& scratch, SquareFit& out, double step_along_px = 1.0);
+                  RefineScratch& scratch, SquareFit& out, double step_along_px, bool chroma_subsampled);
 
 /// Intersection of two lines (false if parallel).
 bool intersect(const Line& a, const Line& b, Point2& p);

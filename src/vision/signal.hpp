@@ -1,6 +1,10 @@
 // Internal: the unclipped excess-red signal E = R - Y (BT.601) sampled bilinearly at
 // full-resolution pixel coordinates, from the Cr plane or from BGR pixels. Edges are located on
 // this signal, never on the 8-bit clipped threshold image.
+//
+// Each signal is also a grid of its own samples (`grid(i, j)`, `gw` x `gh`; full-resolution
+// x = (i + 0.5) / gsx - 0.5, likewise y), read without interpolation: profiles across a side
+// within 30 degrees of an axis run along the grid's columns or rows (refine.cpp).
 #pragma once
 
 #include <cmath>
@@ -36,6 +40,11 @@ struct CrSignal {
     const double bot = r1[0] + fx * (r1[1] - r1[0]);
     return 1.402 * (top + fy * (bot - top) - 128.0);
   }
+  int gw() const { return cr.width; }
+  int gh() const { return cr.height; }
+  double gsx() const { return rx; }
+  double gsy() const { return ry; }
+  double grid(int i, int j) const { return 1.402 * (cr.row(j)[i] - 128.0); }
 };
 
 /// Luma alone (full resolution). Its step at a landmark edge may have either sign (red paper is
@@ -57,6 +66,11 @@ struct LumaSignal {
     const double bot = r1[0] + fx * (r1[1] - r1[0]);
     return top + fy * (bot - top);
   }
+  int gw() const { return y.width; }
+  int gh() const { return y.height; }
+  double gsx() const { return 1.0; }
+  double gsy() const { return 1.0; }
+  double grid(int i, int j) const { return y.row(j)[i]; }
 };
 
 inline double bgr_luma(const std::uint8_t* p) { return 0.299 * p[2] + 0.587 * p[1] + 0.114 * p[0]; }
@@ -81,6 +95,11 @@ struct BgrValueSignal {
     const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
     return top + fy * (bot - top);
   }
+  int gw() const { return bgr.width; }
+  int gh() const { return bgr.height; }
+  double gsx() const { return 1.0; }
+  double gsy() const { return 1.0; }
+  double grid(int i, int j) const { return Value(bgr.data + static_cast<std::ptrdiff_t>(j) * bgr.stride + 3 * i); }
 };
 
 using BgrLumaSignal = BgrValueSignal<&bgr_luma>;

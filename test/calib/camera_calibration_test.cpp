@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/camera_calibration.hpp"
@@ -104,6 +105,55 @@ TEST(CameraCalibration, ViewsWithoutTheBoardAreReportedAndLeftOut) {
   ASSERT_EQ(r->views.size(), 6u);
   EXPECT_FALSE(r->views.back().used);
   EXPECT_FALSE(r->views.back().note.empty());
+}
+
+// `left*.jpg` in opencv-doc's folder also matches left.jpg (612x459, a colour stereo photo, no
+// board), and the shell sorts it first: the set must still calibrate on the 640x480 views, with
+// that one left out and the reason noted, wherever it comes in the list.
+TEST(CameraCalibration, OneImageOfAnotherSizeIsLeftOutNotTheSet) {
+  Photos photos;
+  ASSERT_GE(photos.files.size(), 13u);
+  const fs::path odd_src = "/usr/share/doc/opencv-doc/examples/data/left.jpg";
+  ASSERT_TRUE(fs::exists(odd_src)) << "install opencv-doc (scripts/setup-deps)";
+  const fs::path odd = photos.dir / "left.jpg";
+  fs::copy_file(odd_src, odd);
+  for (const std::size_t at : {std::size_t{0}, std::size_t{6}, photos.files.size()}) {
+    SCOPED_TRACE(at);
+    std::vector<std::string> files = photos.files;
+    files.insert(files.begin() + static_cast<std::ptrdiff_t>(at), odd.string());
+    auto r = calibrate_camera(files, {});
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    EXPECT_EQ(r->image_width, 640);
+    EXPECT_EQ(r->image_height, 480);
+    ASSERT_EQ(r->views.size(), files.size());
+    const CameraView& v = r->views[at];
+    EXPECT_EQ(v.image, odd.string());
+    EXPECT_FALSE(v.used);
+    EXPECT_FALSE(v.found);
+    EXPECT_NE(v.note.find("612x459"), std::string::npos) << v.note;
+    int used = 0;
+    for (const auto& w : r->views) used += w.used ? 1 : 0;
+    EXPECT_GE(used, 10);
+    EXPECT_LT(r->avg_reprojection_error_px, 0.5);
+  }
+}
+
+// An image of the right size without the board is left out the same way, with its own reason.
+TEST(CameraCalibration, AnImageWithoutTheBoardIsLeftOutWithItsReason) {
+  Photos photos;
+  ASSERT_GE(photos.files.size(), 13u);
+  std::vector<std::string> files(photos.files.begin(), photos.files.begin() + 6);
+  const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(128));
+  const std::string blank_path = (photos.dir / "blank.png").string();
+  ASSERT_TRUE(cv::imwrite(blank_path, blank));
+  files.insert(files.begin(), blank_path);
+  auto r = calibrate_camera(files, {});
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_FALSE(r->views[0].used);
+  EXPECT_NE(r->views[0].note.find("no 9x6 chessboard found"), std::string::npos) << r->views[0].note;
+  int found = 0;
+  for (std::size_t i = 1; i < files.size(); ++i) found += r->views[i].found ? 1 : 0;
+  EXPECT_EQ(found, static_cast<int>(files.size()) - 1) << "the board views keep their size and are searched";
 }
 
 TEST(CameraCalibration, BadInput) {

@@ -82,5 +82,25 @@ TEST(SamplesCsv, UnreadableFile) {
   EXPECT_EQ(r.error().message, "/nonexistent/samples.csv: cannot open samples file");
 }
 
+TEST(SamplesCsv, CableStatesRoundTripAndBadLettersAreRefused) {
+  std::vector<CalibrationSample> s(2);
+  s[0].steps = {1, 2, 3, 4};
+  s[0].camera_mm = Eigen::Vector2d(470, 450);
+  s[0].cable_state = {CableState::taut, CableState::taut, CableState::slack, CableState::slack};
+  s[1].steps = {5, 6, 7, 8};
+  const std::string text = format_samples_csv(s);
+  EXPECT_NE(text.find(",cable_states"), std::string::npos);
+  EXPECT_NE(text.find(",ttss"), std::string::npos);
+  auto r = parse_samples_csv(text, "s.csv");
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ((*r)[0].cable_state, s[0].cable_state);
+  EXPECT_EQ((*r)[1].cable_state, s[1].cable_state);  // all unknown ("uuuu")
+  EXPECT_EQ(format_samples_csv({s[1]}).find("cable_states"), std::string::npos);  // only when known
+
+  const std::string bad = error_of("steps_1,steps_2,steps_3,steps_4,x_mm,y_mm,cable_states\n1,2,3,4,1,2,ttsx\n");
+  EXPECT_NE(bad.find("row 0, column cable_states"), std::string::npos) << bad;
+  EXPECT_FALSE(error_of("steps_1,steps_2,steps_3,steps_4,x_mm,y_mm,cable_states\n1,2,3,4,1,2,tts\n").empty());
+}
+
 }  // namespace
 }  // namespace cdpr::calib

@@ -10,95 +10,12 @@
 
 #include "cdpr/control/controller.hpp"
 #include "cdpr/core/config.hpp"
+#include "board_double.hpp"
 
 namespace cdpr {
 namespace {
 
-// Executes queued lines in (simulated) real time at their feed rates, axes moving linearly:
-// enough for mode logic; the real streaming is tested against the simulated grbl board.
-class BoardDouble : public MotionLink {
- public:
-  explicit BoardDouble(const double* now_s) : now_s_(now_s) {}
-  void poll() override {
-    ++snap_.stats.status_reports;
-    const double now = *now_s_;
-    while (!queue_.empty()) {
-      Line& l = queue_.front();
-      if (l.wait) {
-        queue_.pop_front();
-        continue;
-      }
-      if (l.start_s < 0) {
-        l.start_s = std::max(now - 0.002, line_free_s_);
-        l.from = snap_.reported_axis_mm;
-        double d2 = 0;
-        for (std::size_t k = 0; k < 4; ++k) d2 += (l.axis[k] - l.from[k]) * (l.axis[k] - l.from[k]);
-        l.duration_s = std::sqrt(d2) / l.feed * 60.0;
-      }
-      const double f = l.duration_s > 0 ? std::min(1.0, (now - l.start_s) / l.duration_s) : 1.0;
-      for (std::size_t k = 0; k < 4; ++k) snap_.reported_axis_mm[k] = l.from[k] + f * (l.axis[k] - l.from[k]);
-      if (f < 1.0) break;
-      line_free_s_ = l.start_s + l.duration_s;
-      queue_.pop_front();
-      ++snap_.stats.acks_ok;
-    }
-    snap_.state = snap_.fault != LinkFault::none ? LinkState::fault : queue_.empty() ? LinkState::idle : LinkState::running;
-    snap_.lines_pending = queue_.size();
-  }
-  Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) override {
-    if (snap_.fault != LinkFault::none) return fail("link fault");
-    if (!(feed_mm_min > 0)) return fail("bad feed");
-    queue_.push_back({axis_mm, false, feed_mm_min});
-    snap_.lines_pending = queue_.size();
-    ++moves;
-    return {};
-  }
-  Result<void> queue_wait_idle() override {
-    queue_.push_back({{}, true, 0});
-    return {};
-  }
-  std::size_t queue_space() const override { return 64 - queue_.size(); }
-  bool drained() const override { return queue_.empty(); }
-  void feed_hold() override {}
-  void resume() override {}
-  void stop() override { queue_.clear(); }
-  void emergency_stop() override {
-    queue_.clear();
-    snap_.fault = LinkFault::emergency_stop;
-    snap_.fault_reason = "emergency stop";
-  }
-  Result<void> clear_fault() override {
-    snap_.fault = LinkFault::none;
-    snap_.fault_reason.clear();
-    return {};
-  }
-  const LinkSnapshot& snapshot() const override { return snap_; }
-  void raise(LinkFault f, std::string why) {
-    snap_.fault = f;
-    snap_.fault_reason = std::move(why);
-  }
-
-  int moves = 0;
-  LinkSnapshot snap_ = [] {
-    LinkSnapshot s;
-    s.state = LinkState::idle;
-    s.position_valid = true;
-    return s;
-  }();
-
- private:
-  struct Line {
-    std::array<double, 4> axis;
-    bool wait;
-    double feed;
-    double start_s = -1;
-    double duration_s = 0;
-    std::array<double, 4> from{};
-  };
-  const double* now_s_;
-  double line_free_s_ = 0;
-  std::deque<Line> queue_;
-};
+using test::BoardDouble;
 
 struct Rig {
   Config cfg;

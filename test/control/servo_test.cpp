@@ -2,6 +2,8 @@
 // differs from the model, seen by a noisy camera with latency.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 #include <random>
 
@@ -145,10 +147,10 @@ TEST(VisualServo, IgnoresOutliersAndReportsLoss) {
   servo.reset(0.0);
   for (int i = 0; i <= 100; ++i) servo.record(i * 0.01, Eigen::Vector2d(470, 450), Eigen::Vector2d(470, 450));
   EXPECT_EQ(servo.on_measurement(0.5, Eigen::Vector2d(470.5, 450), 0.55), ServoVerdict::applied);
-  const Eigen::Vector2d before = servo.correction_mm();
+  const Eigen::Vector2d before = servo.estimate_mm();
   EXPECT_NEAR(before.x(), -0.5 * cfg.path_gain, 1e-12);
   EXPECT_EQ(servo.on_measurement(0.6, Eigen::Vector2d(520, 450), 0.65), ServoVerdict::outlier);
-  EXPECT_EQ(servo.correction_mm(), before);  // held, not chased
+  EXPECT_EQ(servo.estimate_mm(), before);  // held, not chased
   EXPECT_EQ(servo.on_measurement(-5.0, Eigen::Vector2d(470, 450), 0.7), ServoVerdict::too_old);
   EXPECT_FALSE(servo.lost(0.55 + cfg.lost_timeout_s - 0.01));
   EXPECT_TRUE(servo.lost(0.55 + cfg.lost_timeout_s + 0.01));
@@ -170,7 +172,8 @@ TEST(VisualServo, SaturatesInsteadOfChasingABadModel) {
     corr = servo.correction_mm();
   }
   EXPECT_TRUE(servo.saturated());
-  EXPECT_NEAR(corr.norm(), 2.0, 1e-9);
+  EXPECT_NEAR(servo.estimate_mm().norm(), 2.0, 1e-9);
+  EXPECT_LE(corr.norm(), 2.0 + 1e-9);  // the applied correction follows it, never beyond
 }
 
 }  // namespace

@@ -15,7 +15,7 @@ std::string error_of(const std::string& extra) { return test::config_error(kMini
 
 TEST(ConfigBoard, DefaultsAndDocumentedFile) {
   const Config m = parse_config(kMinimal, "m.yaml");
-  EXPECT_EQ(m.board.port, "/dev/ttyACM0");
+  EXPECT_EQ(m.board.port, "sim");  // the embedded default: the simulated board
   EXPECT_EQ(m.board.baud, 115200);
   EXPECT_EQ(m.board.axis_letters, "XYZA");
   EXPECT_EQ(m.board.rx_buffer_bytes, 0);

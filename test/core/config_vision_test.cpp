@@ -30,6 +30,8 @@ TEST(ConfigVision, DefaultsMatchTheDocumentedFiles) {
     EXPECT_EQ(d.vision.refine_luma, m.vision.refine_luma);
     EXPECT_EQ(d.vision.tracking, m.vision.tracking);
     EXPECT_DOUBLE_EQ(d.vision.tracking_margin_px, m.vision.tracking_margin_px);
+    EXPECT_DOUBLE_EQ(d.vision.fixed_moved_px, m.vision.fixed_moved_px);
+    EXPECT_EQ(d.vision.fixed_refit_frames, m.vision.fixed_refit_frames);
   }
 }
 
@@ -45,6 +47,8 @@ TEST(ConfigVision, ReadsEveryKey) {
   refine_luma: false
   tracking: false
   tracking_margin_px: 60
+  fixed_moved_px: 0.5
+  fixed_refit_frames: 7
 )", "v.yaml");
   EXPECT_EQ(c.vision.excess_red_threshold, 30);
   EXPECT_EQ(c.vision.measurement, "homography");
@@ -56,6 +60,8 @@ TEST(ConfigVision, ReadsEveryKey) {
   EXPECT_FALSE(c.vision.refine_luma);
   EXPECT_FALSE(c.vision.tracking);
   EXPECT_DOUBLE_EQ(c.vision.tracking_margin_px, 60);
+  EXPECT_DOUBLE_EQ(c.vision.fixed_moved_px, 0.5);
+  EXPECT_EQ(c.vision.fixed_refit_frames, 7);
 }
 
 TEST(ConfigVision, ErrorsNameFileLineAndKey) {
@@ -73,6 +79,13 @@ TEST(ConfigVision, ErrorsNameFileLineAndKey) {
             std::string::npos);
   EXPECT_NE(error_of("vision:\n  tracking: 3\n").find("vision.tracking"), std::string::npos);
   EXPECT_NE(error_of("vision:\n  tracking_margin_px: 1\n").find("vision.tracking_margin_px"), std::string::npos);
+  EXPECT_NE(error_of("vision:\n  fixed_moved_px: 0\n").find("t.yaml:4: vision.fixed_moved_px: value 0 is out of range"),
+            std::string::npos);
+  EXPECT_NE(error_of("vision:\n  fixed_moved_px: far\n").find("vision.fixed_moved_px"), std::string::npos);
+  EXPECT_NE(error_of("vision:\n  fixed_refit_frames: 0\n").find("vision.fixed_refit_frames: value 0 is out of range"),
+            std::string::npos);
+  EXPECT_NE(error_of("vision:\n  fixed_refit_frames: 2.5\n").find("vision.fixed_refit_frames: expected an integer"),
+            std::string::npos);
   EXPECT_NE(error_of("vision:\n  fixed_landmarks:\n    - {name: a, size_mm: 80, center_mm: [0, 0]}\n"
                      "    - {name: a, size_mm: 80, center_mm: [940, 0]}\n")
                 .find("vision.fixed_landmarks: duplicate landmark name 'a'"),

@@ -4,7 +4,9 @@
 
 #include <cdpr/command_ack_t.hpp>
 #include <cdpr/command_t.hpp>
+#include <cdpr/calibration_t.hpp>
 #include <cdpr/health_t.hpp>
+#include <cdpr/landmarks_t.hpp>
 #include <cdpr/state_t.hpp>
 
 #include <chrono>
@@ -105,8 +107,8 @@ TEST(LcmMessages, MalformedMessagesAreErrorsNotCrashes) {
     ASSERT_FALSE(r) << bad;
     EXPECT_NE(r.error().message.find("malformed"), std::string::npos);
   }
-  // Corrupt string lengths (0, negative, too long) in a type without a pre-check.
-  const auto ack = encode(cdpr::command_ack_t{1, 2, "home", true, false, false, "x"});
+  // Corrupt string lengths (0, negative, too long).
+  const auto ack = encode(cdpr::command_ack_t{1, 2, "home", true, false, false, "x", 0, {}});
   const std::size_t name_at = 8 + 8 + 8;
   for (std::uint32_t bad : {0u, 0xfffffffbu, 0x7fffffffu}) {
     auto m = ack;
@@ -125,6 +127,96 @@ TEST(LcmMessages, MalformedMessagesAreErrorsNotCrashes) {
     m[8 + rng() % (m.size() - 8)] = static_cast<std::uint8_t>(byte(rng));
     (void)decode_message<cdpr::command_t>(m);
   }
+}
+
+// Overwrites the big-endian i32 at `at`.
+std::vector<std::uint8_t> with_i32(std::vector<std::uint8_t> m, std::size_t at, std::uint32_t v) {
+  for (std::size_t i = 0; i < 4; ++i) m[at + i] = static_cast<std::uint8_t>(v >> (24 - 8 * i));
+  return m;
+}
+
+// Every type the tools receive: a corrupt array count is a "malformed" error, never a huge
+// allocation. The count's offset is found from the end of the message (the fields after it have
+// fixed sizes), so the test does not repeat the walk it checks.
+template <class Msg>
+void expect_count_checked(const Msg& good_msg, std::size_t count_from_end, const char* what) {
+  const auto good = encode(good_msg);
+  ASSERT_TRUE(decode_message<Msg>(good)) << what;
+  const std::size_t at = good.size() - count_from_end - 4;
+  for (std::uint32_t bad : {0x7fffffffu, 0x10000000u, 0x80000000u, 0xffffffffu, 100000u}) {
+    auto r = decode_message<Msg>(with_i32(good, at, bad));
+    ASSERT_FALSE(r) << what << " count " << bad;
+    // Caught by the pre-check, not by the decoder after allocating (its error says "N bytes").
+    EXPECT_NE(r.error().message.find("bad array count"), std::string::npos) << what << ": " << r.error().message;
+  }
+  // Random corruption anywhere (seeded): an error or a message, never a crash or a huge vector.
+  std::mt19937 rng(3);
+  for (int i = 0; i < 3000; ++i) {
+    auto m = good;
+    for (int k = 0; k < 3; ++k) m[8 + rng() % (m.size() - 8)] = static_cast<std::uint8_t>(rng());
+    auto r = decode_message<Msg>(m);
+    if (r) {
+      EXPECT_LE(r->getEncodedSize(), static_cast<int>(m.size()));
+    }
+  }
+}
+
+TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
+  cdpr::command_ack_t ack{5, 6, "home", true, true, true, "", 3, {0.5, 0.2, 0.05}};
+  expect_count_checked(ack, 3 * 8, "command_ack_t");
+
+  const cdpr::state_t st = sample_state();  // 4 cables; after the count: 3 arrays, reported_valid, loop_time_s
+  expect_count_checked(st, 4 * 3 * 8 + 1 + 8, "state_t");
+
+  cdpr::landmarks_t lm;
+  lm.utime = 10;
+  lm.frame_utime = 9;
+  lm.frame_sequence = 3;
+  lm.mode = "track";
+  lm.vision_time_s = 0.001;
+  lm.count = 2;
+  lm.landmarks.resize(2);
+  lm.landmarks[0].name = "pulley_ul";
+  lm.landmarks[1].name = "effector";
+  lm.effector_valid = true;
+  lm.effector = {470.1, 450.2};
+  std::size_t after = 1 + 16 + 16 + 16;  // effector_valid, effector, sigma, center_px
+  for (const auto& l : lm.landmarks) after += 4 + l.name.size() + 1 + 8 + 16 + 64;
+  expect_count_checked(lm, after, "landmarks_t");
+
+  cdpr::health_t h{};
+  h.thread_count = 1;
+  h.threads.resize(1);
+  h.threads[0].name = "control";
+  h.camera_status = "ok";
+  h.link_status = "ok";
+  expect_count_checked(h, (4 + 8 + 40) + (4 + 3) + (4 + 3) + 16, "health_t");
+
+  cdpr::calibration_t c{};
+  c.source = "calibrated";
+  c.cable_count = 4;
+  c.anchors.resize(4);
+  c.anchor_sigma_mm.assign(4, std::vector<double>(2, 0.0));
+  c.effective_diameter_mm.resize(4);
+  c.effective_diameter_sigma_mm.resize(4);
+  c.length_at_zero_steps_mm.resize(4);
+  expect_count_checked(c, 4 * 56 + 8 + 4 + 4, "calibration_t");
+}
+
+TEST(LcmMessages, EmptyArraysAndLongValidArraysDecode) {
+  cdpr::command_ack_t ack{5, 6, "stop", true, true, true, "", 0, {}};
+  ASSERT_TRUE(decode_message<cdpr::command_ack_t>(encode(ack)));
+  ack.error_count = 1000;
+  ack.error_mm.assign(1000, 0.25);
+  auto r = decode_message<cdpr::command_ack_t>(encode(ack));
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->error_mm.size(), 1000u);
+  cdpr::state_t st = sample_state();
+  st.cable_count = 0;
+  st.cable_length_mm.clear();
+  st.target_steps.clear();
+  st.reported_steps.clear();
+  ASSERT_TRUE(decode_message<cdpr::state_t>(encode(st)));
 }
 
 TEST(MemoryBus, DeliversToMatchingSubscribersAndRecords) {

@@ -79,9 +79,9 @@ TEST_P(RenderedCategory, SubPixelCornersAndMillimetres) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Categories, RenderedCategory,
-                         ::testing::Values(Case{"clean", "similarity", 0.08}, Case{"noisy", "similarity", 0.15, 0.08 /* not yet 0.05: noise + blur */},
+                         ::testing::Values(Case{"clean", "similarity", 0.08}, Case{"noisy", "similarity", 0.15},
                                            Case{"distortion", "pose", 0.15}, Case{"tilt", "homography", 0.15},
-                                           Case{"distractors", "similarity", 0.15, 0.08 /* not yet 0.05: cables across the edges */}, Case{"dim", "similarity", 0.15},
+                                           Case{"distractors", "similarity", 0.15}, Case{"dim", "similarity", 0.15},
                                            Case{"parallax", "pose", 0.15}),
                          [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.category); });
 

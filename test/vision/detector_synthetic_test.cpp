@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "cdpr/vision/detector.hpp"
 #include "synth.hpp"
@@ -95,6 +96,34 @@ TEST(DetectorSynthetic, BgrCleanIsSubPixel) {
   EXPECT_NEAR(r.landmarks[2].measured_size_mm, 111.0, 0.05);
   EXPECT_GT(r.effector.sigma_mm.x, 0.0);
   EXPECT_LT(r.effector.sigma_mm.x, 0.2);
+}
+
+// Profiles run along pixel columns or rows for sides within 30 degrees of an axis, stretched by
+// 1 / cos of the side's angle: a camera turned by 11 and 20 degrees must measure as well on both
+// entry points. (Frames turned by about 30 degrees or more lose pulley_ul in the full-frame
+// search, with or without the column profiles: a limit of the blob stage, not tested here.)
+TEST(DetectorSynthetic, TurnedLandmarksOnColumnProfiles) {
+  for (const double roll : {0.2, 0.35}) {
+    SCOPED_TRACE(roll);
+    auto det = LandmarkDetector::create(config());
+    ASSERT_TRUE(det);
+    const Scene sc = make_scene({412.3, 300.9}, roll, 0.8, 1.0, 7);
+    const DetectionResult& r = det->detect_bgr(test::bgr_view(sc.bgr));
+    ASSERT_TRUE(r.ok) << r.error;
+    const double rms_bgr = corner_rms(r, sc);
+    EXPECT_LT(rms_bgr, 0.05);
+    EXPECT_NEAR(r.effector.position_mm.x, 412.3, 0.05);
+    EXPECT_NEAR(r.effector.position_mm.y, 300.9, 0.05);
+    det->reset_tracking();  // (r is reused by the next call)
+    const test::Planes p = test::to_ycbcr420(sc.bgr);
+    const DetectionResult& y = det->detect(p.view());
+    ASSERT_TRUE(y.ok) << y.error;
+    EXPECT_LT(corner_rms(y, sc), 0.08);
+    EXPECT_NEAR(y.effector.position_mm.x, 412.3, 0.08);
+    EXPECT_NEAR(y.effector.position_mm.y, 300.9, 0.08);
+    std::printf("[ turned ] roll %+.2f rad: corner RMS %.4f px (BGR) %.4f px (YCbCr)\n", roll, rms_bgr,
+                corner_rms(y, sc));
+  }
 }
 
 TEST(DetectorSynthetic, YCbCrPathMatchesTruth) {

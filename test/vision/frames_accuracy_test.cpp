@@ -11,7 +11,8 @@ namespace {
 
 // Bounds per category: the issue's (corners 0.12 px at q85; effector median 0.08 / max 0.2 mm
 // clean, 0.15 / 0.4 mm elsewhere). The noisy category is q70 with blur, for which the issue names
-// no corner bound: there the bound is the measured 0.147 px plus a small margin.
+// no corner bound: there the bound is the measured 0.151-0.153 px (full frame and tracked,
+// YCbCr and BGR) plus a small margin.
 void expect_bounds(const std::vector<CategoryStats>& stats) {
   ASSERT_EQ(stats.size(), 7u);
   struct Bound {

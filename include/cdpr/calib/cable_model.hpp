@@ -55,6 +55,36 @@ T cable_length_mm(const T& anchor_x, const T& anchor_y, const T& radius, double 
   return radius * wrap + free_mm;
 }
 
+/// Unit direction in which the cable's length grows when its attachment point moves (d length /
+/// d attach): from the anchor (point model) or from the tangent point on the pulley (the wrap's
+/// change cancels the free segment's turn) toward the attachment. The tension pulls the platform
+/// along minus this. Same construction as cable_length_mm().
+template <class T>
+void cable_direction(const T& anchor_x, const T& anchor_y, const T& radius, double inlet_x, double inlet_y,
+                     const T& attach_x, const T& attach_y, T& ux, T& uy) {
+  using std::acos;
+  using std::atan2;
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const T vx = attach_x - anchor_x;
+  const T vy = attach_y - anchor_y;
+  const T d = sqrt(vx * vx + vy * vy);
+  if (radius <= 0.0 || d <= radius) {
+    ux = vx / d;
+    uy = vy / d;
+    return;
+  }
+  const T turn = -inlet_x * vy + inlet_y * vx;
+  const double s = turn >= 0.0 ? 1.0 : -1.0;
+  const T theta_out = atan2(vy, vx) - s * acos(radius / d);
+  const T fx = attach_x - (anchor_x + radius * cos(theta_out));
+  const T fy = attach_y - (anchor_y + radius * sin(theta_out));
+  const T free_mm = sqrt(d * d - radius * radius);
+  ux = fx / free_mm;
+  uy = fy / free_mm;
+}
+
 /// Cable length the motor position says: L0 + direction * steps * pi * D / (full steps * microsteps * gear).
 template <class T>
 T cable_length_from_steps_mm(const T& length_at_zero_mm, const T& effective_diameter_mm, double steps,

@@ -1,6 +1,7 @@
 // Camera intrinsics from chessboard photos, as OpenCV does it: findChessboardCorners, sub-pixel
-// refinement, calibrateCamera; views where the board is not found or whose reprojection error
-// is far off are reported and left out. Output in OpenCV's YAML layout (camera_matrix,
+// refinement, calibrateCamera; views of another size than most of them, views where the board is
+// not found and views whose reprojection error is far off are reported (CameraView::note) and
+// left out, so one odd image does not sink the set; an unreadable file is an error. Output in OpenCV's YAML layout (camera_matrix,
 // distortion_coefficients, image_width, image_height, avg_reprojection_error, per-view errors),
 // readable by cv::FileStorage. Pixels and millimetres. Edge code (reads files); any thread.
 #pragma once

@@ -1,10 +1,13 @@
 // Calibration samples: motor steps at a pose and, when the camera saw the effector, its measured
 // position. Read from the CSV of DESIGN.md:
-//   steps_1,steps_2,steps_3,steps_4,x_mm,y_mm[,sigma_x_mm,sigma_y_mm]
+//   steps_1,steps_2,steps_3,steps_4,x_mm,y_mm[,sigma_x_mm,sigma_y_mm][,cable_states]
 // x_mm, y_mm empty where the camera did not see the effector; the optional sigma columns give
-// the measurement's 1-sigma (mm) per row. Edge code (CLI, tools); any thread.
+// the measurement's 1-sigma (mm) per row; the optional cable_states column one letter per cable
+// (u unknown, t taut, s slack: "ttss" = hanging on cables 1 and 2). Edge code (CLI, tools); any thread.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,8 +19,13 @@
 
 namespace cdpr::calib {
 
+/// What is known about a cable at a sample: unknown (the model decides), taut (e.g. the robot
+/// hangs on it), slack (deliberately paid out: its length says nothing, only the others count).
+enum class CableState : std::uint8_t { unknown, taut, slack };
+
 struct CalibrationSample {
   MotorSteps steps{};
+  std::array<CableState, kCables> cable_state{};  ///< all unknown unless the recorder knew better
   std::optional<Eigen::Vector2d> camera_mm;        ///< measured effector position, world frame
   std::optional<Eigen::Vector2d> camera_sigma_mm;  ///< per-axis 1-sigma; nullopt = config default
 };

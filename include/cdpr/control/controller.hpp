@@ -120,6 +120,12 @@ class Controller {
   enum class Phase { none, streaming, settling, measuring, solving };
 
   Result<void> start_move(const Path& path, double now_s);
+  /// One straight move in cable space to `target` (calibration's hanging and pulled states, which
+  /// are no pose of the model), at a gentle cable speed; ends in after_move() like a path.
+  Result<void> start_cable_move(const MotorSteps& target, double now_s);
+  /// Calibration: the motor steps of the current pose with the lower cables moved by `delta_mm`
+  /// (positive pays out).
+  MotorSteps lower_cables_moved(double delta_mm) const;
   void stream_tick(double now_s);
   void finish(bool ok, std::string reason);
   void enter_fault(std::string reason);
@@ -131,8 +137,18 @@ class Controller {
   void sync_pose_from_board();
   Result<void> check_can_move() const;
 
+  /// Board axis positions for motor steps with the board's steps/mm ($100-$103, written from the
+  /// model the controller started with). An applied calibration changes the model's winding
+  /// diameters, not the board's settings: grbl converts axis mm to steps with its own, so the
+  /// controller keeps talking in those (else every target would be off by the diameter change).
+  std::array<double, kCables> board_axis_mm(const MotorSteps& steps) const;
+  MotorSteps board_steps(const std::array<double, kCables>& axis_mm) const;
+  /// Re-expresses the trajectory's segments on the board's axis grid (same steps), with feeds.
+  void to_board_axes(std::vector<CableSegment>& segments) const;
+
   Config cfg_;
   RobotModel model_;
+  std::array<double, kCables> board_steps_per_mm_{};
   MotionLink& link_;
   MotionLoop loop_;
   VisualServo servo_;
@@ -143,6 +159,7 @@ class Controller {
 
   // Current move.
   std::optional<Trajectory> trajectory_;
+  std::vector<CableSegment> trajectory_segments_;  ///< the plan on the board's axis grid
   std::vector<CableSegment> segments_;       ///< corrected copy streamed to the board
   std::vector<Eigen::Vector2d> applied_correction_;
   bool servo_during_move_ = false;
@@ -160,6 +177,12 @@ class Controller {
   // Homing and calibration jobs.
   std::optional<Homing> homing_;
   std::vector<Eigen::Vector2d> calibration_poses_;
+  /// 0: at the pose (model lengths); 1: lower cables paid out (hanging); 2: lower cables pulled.
+  int calibration_state_ = 0;
+  bool calibration_returning_ = false;  ///< all poses measured, moving home before the solve
+  void start_solve();
+  bool raw_move_ = false;  ///< the move streaming is a start_cable_move(), not a trajectory
+  MotorSteps raw_target_{};
   void use_model(RobotModel m);
   std::vector<calib::CalibrationSample> samples_;
   std::future<Result<calib::GeometryCalibration>> solve_;

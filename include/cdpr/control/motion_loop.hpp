@@ -33,6 +33,9 @@ struct MotionTrack {
   std::array<double, 4> reported_axis_mm{};   ///< last position the board reported
   bool reported_valid = false;
   double max_lag_mm = 0;  ///< largest |planned - reported| seen on any axis (includes status latency)
+  /// How far the board runs behind the plan, s: from each status report, the planned time at
+  /// which the axes were where the board says they are (filtered; kept from run to run).
+  double execution_lag_s = 0;
 };
 
 struct MotionRunReport {
@@ -69,7 +72,7 @@ class MotionLoop {
                       const std::atomic<bool>* cancel = nullptr);
 
  private:
-  void feed();
+  void feed(double now_s);
   void update_track(double now_s);
 
   MotionLink& link_;
@@ -81,6 +84,10 @@ class MotionLoop {
   std::array<double, 4> start_axis_mm_{};  ///< reported position at start()
   double start_s_ = -1;
   std::uint64_t status_at_drain_ = 0;
+  std::uint64_t lag_status_seen_ = 0;  // status report count at the last lag update
+  bool lag_valid_ = false;
+  double lag_s_ = 0;
+  void update_lag(double elapsed_s, std::size_t segment);
   bool wait_queued_ = false;
   std::atomic<bool> stop_req_{false};
   std::atomic<bool> estop_req_{false};

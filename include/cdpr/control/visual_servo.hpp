@@ -37,6 +37,17 @@ struct ServoStats {
 class VisualServo {
  public:
   static constexpr int kHistory = 512;
+  /// While moving, the part of the error along the path is learned this much slower than the
+  /// part across it (along the path, bias and timing look alike).
+  static constexpr double kAlongPathWeight = 0.1;
+  /// Faster than this (planned, mm/s) the effector counts as moving ...
+  static constexpr double kRestSpeed_mm_s = 2.0;
+  /// ... over this window before the frame, s.
+  static constexpr double kDirectionWindow_s = 0.02;
+  /// The applied correction follows the estimate with this time constant, s ...
+  static constexpr double kCorrectionTimeConstant_s = 0.15;
+  /// ... and never faster than this, mm/s.
+  static constexpr double kMaxCorrectionRate_mm_s = 10.0;
 
   explicit VisualServo(const ServoConfig& cfg) : cfg_(cfg) {}
 
@@ -54,9 +65,12 @@ class VisualServo {
 
   /// The pose to command now for a planned pose.
   Eigen::Vector2d command_for(const Eigen::Vector2d& planned_mm) const { return planned_mm + correction_mm_; }
+  /// The correction applied now (follows estimate_mm() smoothly, see record()).
   const Eigen::Vector2d& correction_mm() const { return correction_mm_; }
+  /// The correction the measurements call for.
+  const Eigen::Vector2d& estimate_mm() const { return estimate_mm_; }
   /// Starts from a known correction (e.g. the one homing found at rest).
-  void set_correction(const Eigen::Vector2d& c) { correction_mm_ = c; }
+  void set_correction(const Eigen::Vector2d& c) { correction_mm_ = estimate_mm_ = c; }
   bool saturated() const { return saturated_; }
   /// No usable measurement for longer than lost_timeout_s.
   bool lost(double now_s) const { return now_s - last_good_s_ > cfg_.lost_timeout_s; }
@@ -75,6 +89,8 @@ class VisualServo {
   int head_ = 0;   ///< next slot to write
   int count_ = 0;
   Eigen::Vector2d correction_mm_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d estimate_mm_ = Eigen::Vector2d::Zero();
+  double last_record_s_ = 0;
   Eigen::Vector2d previous_ideal_mm_ = Eigen::Vector2d::Zero();
   bool previous_valid_ = false;
   bool saturated_ = false;

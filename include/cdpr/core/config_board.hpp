@@ -11,7 +11,7 @@ namespace cdpr {
 class YamlMap;
 
 struct BoardConfig {
-  std::string port = "/dev/ttyACM0";  ///< serial device (a pty path works too)
+  std::string port = "sim";  ///< serial device (a pty path works too); "sim" = the daemon's simulated board
   int baud = 115200;
   double status_poll_rate_hz = 10.0;  ///< how often `?` is sent
   /// A board that sends nothing for this long although it was asked (`?` is always pending)
@@ -22,7 +22,7 @@ struct BoardConfig {
   bool unlock_on_startup = false;  ///< send `$X` when the board starts in alarm
   std::string axis_letters = "XYZA";  ///< the board axis of each cable, in cable order
   /// Expected $110-$113 (max rate, mm/min) and $120-$123 (acceleration, mm/s^2) per axis.
-  std::array<double, 4> max_rate_mm_min{6000, 6000, 6000, 6000};
+  std::array<double, 4> max_rate_mm_min{9000, 9000, 9000, 9000};
   std::array<double, 4> acceleration_mm_s2{500, 500, 500, 500};
 };
 
@@ -33,6 +33,10 @@ struct ControlConfig {
   /// Cap on lines in the board (sent, not yet acknowledged); 0 = as many as the RX buffer holds.
   /// A small cap keeps the latency between a command and the motion short.
   int max_lines_in_flight = 0;
+  /// Paced streaming: a G1 line is sent at most this long before its planned start, s; 0 = as
+  /// fast as the board takes them. Bounds how far the board runs behind the plan (the delay of a
+  /// visual correction).
+  double stream_lead_s = 0.25;
 };
 
 void parse_board_section(YamlMap& m, BoardConfig& out);

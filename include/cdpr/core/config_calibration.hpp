@@ -15,6 +15,16 @@ struct CalibrationConfig {
   double camera_sigma_mm = 0.5;
   /// 1-sigma of a cable length from the steps (slack, stretch, step loss), mm.
   double cable_sigma_mm = 0.05;
+  /// How a cable's length from the steps relates to its span (anchor to attachment) at the pose:
+  /// rigid: equal (a two-sided residual of cable_sigma_mm; right when the lengths are consistent,
+  /// as when the robot is commanded through a nearly right model). spring: each cable is a
+  /// one-sided spring of cable_stiffness_N_per_mm, slack (paid out too far) carries nothing, taut
+  /// stretches by tension / stiffness, and the pose is where the taut cables balance
+  /// robot.external_force_N; the residual is that force balance in mm of stretch, of 1-sigma
+  /// cable_sigma_mm. Needs the camera (4 cables give 2 equations per pose, not 4).
+  std::string cable_model = "rigid";
+  /// Stiffness of every cable for cable_model spring, N/mm.
+  double cable_stiffness_N_per_mm = 500.0;
   /// Cauchy loss scale, in sigmas of the normalised residuals.
   double robust_loss_scale = 3.0;
   /// A sample whose normalised residual exceeds this (sigmas) is rejected and listed by row.

@@ -18,7 +18,7 @@ struct MotionConfig {
   double deviation_tolerance_mm = 0.05;
   /// Longest planned duration of one cable-space segment (resolution of the speed profile the
   /// board sees), s.
-  double max_segment_time_s = 0.05;
+  double max_segment_time_s = 0.02;
   /// Largest jump of the velocity vector allowed at a corner of a polyline, mm/s (like grbl's
   /// junction deviation or a classic "jerk" setting). 0 = stop at every corner.
   double corner_speed_jump_mm_s = 2.0;

@@ -26,6 +26,14 @@ struct ServoConfig {
   double settle_s = 0.3;
   /// Poses visited by the `calibrate` command (calib/pose_planner.hpp).
   int calibration_poses = 30;
+  /// > 0: at every calibration pose the `calibrate` command also pays the lower cables (anchors
+  /// below the anchors' mean height) out by this much, so the robot hangs on the upper two with
+  /// the others known slack, and records that as a sample of its own; mm, 0 = off. A model that
+  /// is off commands lengths no geometry explains; hanging samples are exactly explained.
+  double calibration_slack_mm = 0;
+  /// With calibration_slack_mm: each pose's second sample has the lower cables wound in by this
+  /// much beyond the model (taut, so the fit sees them), mm; 0 = at the model's lengths.
+  double calibration_pull_mm = 0;
 };
 
 void parse_servo_section(YamlMap& m, ServoConfig& out);

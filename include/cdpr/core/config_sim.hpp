@@ -1,10 +1,12 @@
 // The `sim:` config section: the simulated grbl board (sim/grbl_sim.hpp) and the simulated
 // robot's hidden true geometry (sim/sim_robot.hpp), which may differ from the nominal
-// robot:/drives: sections on purpose so that calibration has something to find. Start-up only.
+// robot:/drives: sections on purpose so that calibration has something to find, and the simulated
+// camera (sim/sim_camera.hpp, runtime/sim_camera_source.hpp) that films the true pose. Start-up only.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <string>
 
 #include <Eigen/Core>
 
@@ -35,11 +37,26 @@ struct SimTrueGeometry {
   double cable_stiffness_N_per_mm = 500.0;
 };
 
+/// The simulated webcam: renders the true effector pose as a 1080p MJPEG frame.
+struct SimCameraConfig {
+  /// Camera, placement and optics of one recorded frame-set category (sim/scene_frameset.hpp):
+  /// clean | noisy | distortion | tilt | distractors | dim | parallax. The robot itself (pulleys,
+  /// landmarks, effector size) always comes from this config.
+  std::string scene = "clean";
+  int jpeg_quality = 85;    ///< [1, 100]
+  double rate_hz = 15.0;    ///< frame rate, Hz, (0, 1000]
+  double latency_s = 0.0;   ///< extra delay between exposure and delivery, s, [0, 10]
+};
+
 struct SimConfig {
   std::uint64_t seed = 1;
   SimBoardConfig board;
   SimTrueGeometry true_geometry;
+  SimCameraConfig camera;
 };
+
+/// The scene names sim.camera.scene accepts (the frame-set categories), in order.
+const std::array<const char*, 7>& sim_camera_scenes();
 
 void parse_sim_section(YamlMap& m, SimConfig& out);
 

@@ -43,6 +43,11 @@ struct VisionConfig {
   bool tracking = true;
   /// Margin added around a landmark's last bounding box to form its search window, px.
   double tracking_margin_px = 40.0;
+  /// Tracking: the fixed landmarks' last full fit is kept and checked cheaply per frame; it is
+  /// refitted when the check sees a corner move by more than fixed_moved_px (camera bumped), px,
+  /// and at least every fixed_refit_frames frames (1 = every frame, no keeping).
+  double fixed_moved_px = 0.25;
+  int fixed_refit_frames = 30;
 };
 
 struct CameraConfig {

@@ -8,7 +8,9 @@
 // = diagonals' intersection; in the fronto-parallel modes (similarity, pose with fewer than four
 // fixed landmarks) the four lines are then refitted as one square (one angle, one side); finally the configured measurement (scale | similarity |
 // homography | pose | auto). With tracking on, later frames search windows around the last
-// positions and fall back to the full frame when a landmark is lost.
+// positions and fall back to the full frame when a landmark is lost; the fixed landmarks' last
+// full fit is kept and only checked per frame (refitted when the check sees it move by more than
+// vision.fixed_moved_px, or after vision.fixed_refit_frames frames).
 //
 // Threading: one detector per thread (it owns its buffers and tracking state). After the first
 // frames of a given size, detect() and detect_bgr() do not allocate (mode `scale` excepted: it
@@ -44,6 +46,9 @@ class LandmarkDetector {
 
   /// Forget the tracking state: the next frame is searched whole.
   void reset_tracking();
+  /// Tracking mode: how many times a fixed landmark was refitted in full (its per-frame check
+  /// saw it move, or its fit was vision.fixed_refit_frames old). For health reports and tests.
+  long fixed_refits() const;
   /// The measurement `auto` resolved to (or the configured one).
   std::string_view mode() const;
 

@@ -1,0 +1,187 @@
+#include "cdpr/runtime/daemon.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "cdpr/io/frame_files.hpp"
+#include "cdpr/io/grbl_link.hpp"
+#include "cdpr/io/v4l2_camera.hpp"
+#include "cdpr/sim/grbl_sim.hpp"
+#include "cdpr/sim/sim_robot.hpp"
+#include "cdpr/vision/camera_intrinsics.hpp"
+#include "daemon_impl.hpp"
+#include "sim_camera_wiring.hpp"
+
+namespace cdpr::runtime {
+
+namespace {
+
+constexpr const char* kAxisOrder = "XYZABCUVW";
+
+Result<std::unique_ptr<io::FrameSource>> open_source(Daemon::Impl& d) {
+  const CaptureConfig& c = d.cfg.capture;
+  if (c.source == "files") {
+    if (c.files_path.empty()) return fail("capture.files.path is empty (capture.source is files)");
+    auto f = io::FrameFiles::open(c.files_path, io::FrameFilesOptions{c.files_rate_hz, c.files_loop});
+    if (!f) return fail(f.error().message);
+    return std::unique_ptr<io::FrameSource>(std::move(*f));
+  }
+  if (c.source == "v4l2") {
+    io::V4l2Options o;
+    o.device = c.device;
+    o.width_px = c.width_px;
+    o.height_px = c.height_px;
+    o.fps = c.fps;
+    o.pixel_formats = c.pixel_formats;
+    auto opener = [o]() -> Result<std::unique_ptr<io::FrameSource>> {
+      auto cam = io::V4l2Camera::open(o);
+      if (!cam) return fail(cam.error().message);
+      return std::unique_ptr<io::FrameSource>(std::move(*cam));
+    };
+    // A camera missing at start is not fatal either: the source keeps trying with back-off.
+    return std::unique_ptr<io::FrameSource>(std::make_unique<io::ReopeningSource>(
+        opener, io::Backoff(c.reopen_initial_s, c.reopen_factor, c.reopen_max_s), c.frame_timeout_s));
+  }
+  if (c.source == "sim") {
+    if (!d.sim_robot || !d.sim_board) return fail("capture.source sim needs the simulated board (board.port: sim)");
+    return make_sim_camera_source(d);
+  }
+  return fail("capture.source: unknown source '" + c.source + "'");
+}
+
+}  // namespace
+
+Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
+  const SimSteps board = d.sim_board->position_steps();
+  MotorSteps steps{};
+  for (int i = 0; i < 4; ++i) {
+    const char letter = d.cfg.board.axis_letters[static_cast<std::size_t>(i)];
+    const auto axis = std::string_view(kAxisOrder).find(letter);
+    steps[static_cast<std::size_t>(i)] = board[axis];
+  }
+  // The camera thread is the only caller: the previous pose is the best first guess.
+  static thread_local Eigen::Vector2d guess = d.sim_robot->truth().home_mm();
+  const SimRobotPose p = d.sim_robot->pose_for_steps(steps, guess);
+  guess = p.pose_mm;
+  return p.pose_mm;
+}
+
+Daemon::Impl::Impl(const Config& c, const DaemonOptions& o)
+    : cfg(c), options(o), control_stats(1.0 / c.control.loop_rate_hz) {}
+
+Daemon::Impl::~Impl() = default;
+
+void Daemon::Impl::join_all() {
+  for (std::thread* t : {&control_thread, &capture_thread, &vision_thread, &link_thread, &lcm_thread}) {
+    if (t->joinable()) t->join();
+  }
+}
+
+Daemon::Daemon(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Daemon::~Daemon() {
+  if (impl_) shutdown(5.0);
+}
+
+Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOptions& options) {
+  auto d = std::make_unique<Impl>(cfg, options);
+  auto model = RobotModel::create(cfg.robot, cfg.drives);
+  if (!model) return fail("robot model: " + model.error().message);
+  d->model = *model;
+  for (int i = 0; i < 4; ++i) {
+    const char letter = cfg.board.axis_letters[static_cast<std::size_t>(i)];
+    if (std::string_view(kAxisOrder).find(letter) == std::string_view::npos) {
+      return fail(std::string("board.axis_letters: unknown axis '") + letter + "'");
+    }
+  }
+
+  auto bus = io::open_lcm_bus(options.lcm_url);
+  if (!bus) return fail("LCM " + options.lcm_url + ": " + bus.error().message);
+  d->bus = std::move(*bus);
+
+  BoardConfig board = cfg.board;
+  if (board.port == "sim") {
+    auto robot = SimRobot::create(cfg);
+    if (!robot) return fail("simulated robot: " + robot.error().message);
+    d->sim_robot = std::make_unique<SimRobot>(std::move(*robot));
+    GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);
+    so.seed = cfg.sim.seed;
+    auto sim = GrblSim::start(so);
+    if (!sim) return fail("simulated board: " + sim.error().message);
+    d->sim_board = std::move(*sim);
+    board.port = d->sim_board->port_path();
+  }
+  auto link = GrblLink::connect(board, cfg.control);
+  if (!link) return fail("board " + board.port + ": " + link.error().message);
+  d->link = std::move(*link);
+  d->link_status.set("ok");
+
+  auto source = open_source(*d);
+  if (!source) return fail("camera: " + source.error().message);
+  d->source = std::move(*source);
+  d->camera_status.set("ok");
+
+  std::optional<vision::CameraIntrinsics> intrinsics;
+  if (!cfg.camera.intrinsics_file.empty()) {
+    auto in = vision::load_camera_intrinsics(cfg.camera.intrinsics_file);
+    if (!in) return fail(in.error().message);
+    intrinsics = *in;
+  }
+  auto det = vision::LandmarkDetector::create(cfg.vision, intrinsics);
+  if (!det) return fail("vision: " + det.error().message);
+  d->detector.emplace(std::move(*det));
+
+  auto pool = io::FramePool::create(cfg.capture.buffers, std::max(cfg.capture.width_px, 1920),
+                                    std::max(cfg.capture.height_px, 1080));
+  if (!pool) return fail("frame pool: " + pool.error().message);
+  d->pool = std::move(*pool);
+  // Two buffers stay outside the ring: the one being captured and the one being measured.
+  d->frames = std::make_unique<SpscRing<std::uint32_t>>(static_cast<std::size_t>(cfg.capture.buffers - 2));
+  return std::unique_ptr<Daemon>(new Daemon(std::move(d)));
+}
+
+Result<void> Daemon::start() {
+  Impl& d = *impl_;
+  if (d.control_thread.joinable()) return fail("daemon already started");
+  d.start_ns = io::monotonic_now_ns();
+  d.lcm_thread = std::thread([&d] { d.run_lcm(); });
+  d.link_thread = std::thread([&d] { d.run_link(); });
+  d.control_thread = std::thread([&d] { d.run_control(); });
+  d.vision_thread = std::thread([&d] { d.run_vision(); });
+  d.capture_thread = std::thread([&d] { d.run_capture(); });
+  return {};
+}
+
+void Daemon::shutdown(double timeout_s) {
+  Impl& d = *impl_;
+  if (!d.control_thread.joinable() && !d.lcm_thread.joinable()) return;
+  // The control thread stops the motion, waits for the board to come to rest, then ends; the
+  // others keep running meanwhile (the link thread carries out the stop, lcm reports it).
+  d.shutdown_requested.store(true);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!d.control_done.load() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  d.stop_control.store(true);
+  if (d.control_thread.joinable()) d.control_thread.join();
+  d.stop_pipeline.store(true);
+  d.frames_ready.fetch_add(1);
+  d.frames_ready.notify_all();
+  d.join_all();
+}
+
+std::uint64_t Daemon::control_heartbeat() const { return impl_->heartbeat.load(std::memory_order_relaxed); }
+
+std::string Daemon::status_line() const {
+  const Impl& d = *impl_;
+  std::string s = to_string(static_cast<Mode>(d.mode.load()));
+  s.append(", ");
+  s.append(std::to_string(d.frames_processed.load())).append(" frames measured, camera ");
+  s.append(d.camera_status.get()).append(", link ").append(d.link_status.get());
+  return s;
+}
+
+std::string Daemon::sim_port() const { return impl_->sim_board ? impl_->sim_board->port_path() : std::string(); }
+
+}  // namespace cdpr::runtime

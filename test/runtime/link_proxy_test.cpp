@@ -1,0 +1,191 @@
+// LinkProxy / LinkService: requests reach the real link in order, the proxy's view is
+// conservative until the link thread has caught up, clear_fault waits for the answer.
+#include "cdpr/runtime/link_proxy.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+#include <vector>
+
+namespace cdpr::runtime {
+namespace {
+
+// A link that executes moves at once when told to (drain()).
+class FakeLink final : public MotionLink {
+ public:
+  void poll() override { ++polls; }
+  Result<void> queue_move(const std::array<double, 4>& axis_mm, double) override {
+    if (snap_.fault != LinkFault::none) return fail("faulted");
+    moves.push_back(axis_mm[0]);
+    ++snap_.lines_pending;
+    snap_.state = LinkState::running;
+    return {};
+  }
+  Result<void> queue_wait_idle() override {
+    ++waits;
+    return {};
+  }
+  std::size_t queue_space() const override { return 8 - std::min<std::size_t>(8, snap_.lines_pending); }
+  bool drained() const override { return snap_.lines_pending == 0; }
+  void feed_hold() override { ++holds; }
+  void resume() override { ++resumes; }
+  void stop() override {
+    ++stops;
+    snap_.lines_pending = 0;
+    snap_.state = LinkState::idle;
+  }
+  void emergency_stop() override {
+    snap_.fault = LinkFault::emergency_stop;
+    snap_.fault_reason = "emergency stop requested by the host";
+    snap_.state = LinkState::fault;
+  }
+  Result<void> clear_fault() override {
+    if (!clear_works) return fail("board still in alarm");
+    snap_.fault = LinkFault::none;
+    snap_.fault_reason.clear();
+    snap_.state = LinkState::idle;
+    return {};
+  }
+  const LinkSnapshot& snapshot() const override { return snap_; }
+  FakeLink() { snap_.state = LinkState::idle; }
+  void drain() {
+    snap_.lines_pending = 0;
+    snap_.state = LinkState::idle;
+  }
+
+  std::vector<double> moves;
+  int waits = 0, holds = 0, resumes = 0, stops = 0, polls = 0;
+  bool clear_works = true;
+  LinkSnapshot snap_;
+};
+
+TEST(LinkProxy, MovesArriveInOrderAndCountAsPendingUntilExecuted) {
+  LinkChannel ch;
+  FakeLink real;
+  LinkService service(ch, real);
+  service.service_once();
+  LinkProxy proxy(ch, 1.0);
+  proxy.poll();
+  EXPECT_TRUE(proxy.drained());
+  const std::size_t space = proxy.queue_space();
+  ASSERT_EQ(space, 8u);
+  ASSERT_TRUE(proxy.queue_move({1, 0, 0, 0}, 100));
+  ASSERT_TRUE(proxy.queue_move({2, 0, 0, 0}, 100));
+  ASSERT_TRUE(proxy.queue_wait_idle());
+  // Not executed yet: pending, less space, not drained, not idle.
+  EXPECT_FALSE(proxy.drained());
+  EXPECT_EQ(proxy.snapshot().lines_pending, 3u);
+  EXPECT_EQ(proxy.queue_space(), space - 3);
+  EXPECT_EQ(proxy.snapshot().state, LinkState::running);
+  EXPECT_EQ(service.service_once(), 3);
+  EXPECT_EQ(real.moves, (std::vector<double>{1, 2}));
+  EXPECT_EQ(real.waits, 1);
+  proxy.poll();
+  EXPECT_FALSE(proxy.drained());  // the real link still has them
+  real.drain();
+  service.service_once();
+  proxy.poll();
+  EXPECT_TRUE(proxy.drained());
+  EXPECT_EQ(proxy.snapshot().state, LinkState::idle);
+}
+
+TEST(LinkProxy, StopAndEmergencyStopShowAtOnce) {
+  LinkChannel ch;
+  FakeLink real;
+  LinkService service(ch, real);
+  service.service_once();
+  LinkProxy proxy(ch, 1.0);
+  proxy.poll();
+  proxy.stop();
+  EXPECT_TRUE(proxy.snapshot().stop_in_progress);
+  EXPECT_FALSE(proxy.queue_move({1, 0, 0, 0}, 100));  // nothing new while a stop is pending
+  service.service_once();
+  proxy.poll();
+  EXPECT_EQ(real.stops, 1);
+  EXPECT_FALSE(proxy.snapshot().stop_in_progress);
+  ASSERT_TRUE(proxy.queue_move({1, 0, 0, 0}, 100));
+
+  proxy.emergency_stop();
+  EXPECT_EQ(proxy.snapshot().fault, LinkFault::emergency_stop);
+  EXPECT_FALSE(proxy.queue_move({2, 0, 0, 0}, 100));
+  service.service_once();
+  proxy.poll();
+  EXPECT_EQ(proxy.snapshot().fault, LinkFault::emergency_stop);
+  EXPECT_EQ(proxy.snapshot().fault_reason, "emergency stop requested by the host");
+}
+
+TEST(LinkProxy, ClearFaultWaitsForTheLinkThreadsAnswer) {
+  LinkChannel ch;
+  FakeLink real;
+  LinkService service(ch, real);
+  real.emergency_stop();
+  service.service_once();
+  LinkProxy proxy(ch, 2.0);
+  proxy.poll();
+  ASSERT_EQ(proxy.snapshot().fault, LinkFault::emergency_stop);
+  std::atomic<bool> stop{false};
+  std::thread link_thread([&] {
+    while (!stop.load()) {
+      service.service_once();
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  real.clear_works = false;
+  auto refused = proxy.clear_fault();
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().message, "board still in alarm");
+  stop.store(true);
+  link_thread.join();
+  real.clear_works = true;
+  stop.store(false);
+  std::thread link_thread2([&] {
+    while (!stop.load()) {
+      service.service_once();
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  EXPECT_TRUE(proxy.clear_fault());
+  proxy.poll();
+  EXPECT_EQ(proxy.snapshot().fault, LinkFault::none);
+  stop.store(true);
+  link_thread2.join();
+}
+
+TEST(LinkProxy, ClearFaultTimesOutWhenTheLinkThreadIsGone) {
+  LinkChannel ch;
+  LinkProxy proxy(ch, 0.05);
+  auto r = proxy.clear_fault();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("did not answer"), std::string::npos);
+}
+
+TEST(LinkProxy, ManyMovesAcrossThreadsArriveInOrder) {
+  LinkChannel ch(64);
+  FakeLink real;
+  LinkService service(ch, real);
+  service.service_once();
+  std::atomic<bool> stop{false};
+  std::thread link_thread([&] {
+    while (!stop.load(std::memory_order_relaxed)) {
+      service.service_once();
+      real.drain();  // the board executes everything at once
+    }
+    service.service_once();
+  });
+  LinkProxy proxy(ch, 1.0);
+  constexpr int kMoves = 100000;
+  int sent = 0;
+  while (sent < kMoves) {
+    proxy.poll();
+    if (proxy.queue_space() > 0 && proxy.queue_move({static_cast<double>(sent), 0, 0, 0}, 100)) ++sent;
+  }
+  while (!proxy.drained()) proxy.poll();
+  stop.store(true);
+  link_thread.join();
+  ASSERT_EQ(real.moves.size(), static_cast<std::size_t>(kMoves));
+  for (int i = 0; i < kMoves; ++i) ASSERT_EQ(real.moves[static_cast<std::size_t>(i)], i);
+}
+
+}  // namespace
+}  // namespace cdpr::runtime
