@@ -10,6 +10,6 @@ install(CODE "
   if(EXISTS \"\${cfg}\")
     message(STATUS \"Keeping existing: \${cfg}\")
   else()
-    file(INSTALL \"${PROJECT_SOURCE_DIR}/config/default.yaml\" DESTINATION \"\$ENV{DESTDIR}/etc/cdpr-servo\"
-         RENAME config.yaml)
+    # file(INSTALL) puts DESTDIR in front by itself.
+    file(INSTALL \"${PROJECT_SOURCE_DIR}/config/default.yaml\" DESTINATION /etc/cdpr-servo RENAME config.yaml)
   endif()")

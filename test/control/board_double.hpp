@@ -8,6 +8,12 @@
 #include <deque>
 #include <string>
 
+#include <cstdint>
+#include <random>
+
+#include <Eigen/Core>
+
+#include "cdpr/control/controller.hpp"
 #include "cdpr/control/motion_link.hpp"
 
 namespace cdpr::test {
@@ -94,6 +100,42 @@ class BoardDouble : public MotionLink {
   const double* now_s_;
   double line_free_s_ = 0;
   std::deque<Line> queue_;
+};
+
+/// The camera of the controller tests: a frame of the true pose plus N(0, 0.03 mm) noise at
+/// 30 fps, delivered 50 ms after its capture time (simulated time, seeded).
+class CameraDouble {
+ public:
+  explicit CameraDouble(std::uint32_t seed) : rng_(seed) {}
+  /// One control tick at `now_s`: captures a frame when one is due (if `on`), delivers those
+  /// old enough, returns the latest delivered measurement.
+  template <class TruePose>
+  const EffectorMeasurement& step(double now_s, TruePose&& true_pose, bool on = true) {
+    if (on && now_s >= next_frame_s_) {
+      next_frame_s_ += 1.0 / 30;
+      EffectorMeasurement f;
+      f.generation = ++generation_;
+      f.frame_time_s = now_s;
+      f.found = true;
+      f.pose_mm = true_pose() + Eigen::Vector2d(noise_(rng_), noise_(rng_));
+      f.sigma_mm = Eigen::Vector2d(0.03, 0.03);
+      in_flight_.push_back(f);
+    }
+    while (!in_flight_.empty() && in_flight_.front().frame_time_s + 0.05 <= now_s) {  // 50 ms latency
+      latest_ = in_flight_.front();
+      in_flight_.pop_front();
+    }
+    return latest_;
+  }
+  const EffectorMeasurement& latest() const { return latest_; }
+
+ private:
+  std::mt19937 rng_;
+  std::normal_distribution<double> noise_{0.0, 0.03};
+  std::uint64_t generation_ = 0;
+  double next_frame_s_ = 0;
+  EffectorMeasurement latest_;
+  std::deque<EffectorMeasurement> in_flight_;
 };
 
 }  // namespace cdpr::test

@@ -52,16 +52,11 @@ struct SimRig {
   /// The board's $100-$103, written once from the nominal model (an applied calibration does
   /// not change them: the controller keeps commanding on this grid).
   std::array<double, 4> board_steps_per_mm{};
-  std::mt19937 rng;
-  std::normal_distribution<double> noise{0.0, 0.03};
-  std::uint64_t gen = 0;
-  double next_frame = 0;
-  EffectorMeasurement m;
-  std::deque<EffectorMeasurement> in_flight;
+  test::CameraDouble cam;
   Eigen::Vector2d last_pose_mm;
 
   explicit SimRig(Config c, std::uint32_t seed = 11)
-      : cfg(std::move(c)), sim(*SimRobot::create(cfg)), rng(seed), last_pose_mm(sim.nominal().home_mm()) {
+      : cfg(std::move(c)), sim(*SimRobot::create(cfg)), cam(seed), last_pose_mm(sim.nominal().home_mm()) {
     ctl = std::make_unique<Controller>(cfg, sim.nominal(), board, "", samples_csv());
     for (int k = 0; k < 4; ++k) board_steps_per_mm[static_cast<std::size_t>(k)] = sim.nominal().steps_per_mm(k);
   }
@@ -77,20 +72,7 @@ struct SimRig {
   }
   void step() {
     now += 0.002;
-    if (now >= next_frame) {
-      next_frame += 1.0 / 30;
-      EffectorMeasurement f;
-      f.generation = ++gen;
-      f.frame_time_s = now;
-      f.found = true;
-      f.pose_mm = true_pose() + Eigen::Vector2d(noise(rng), noise(rng));
-      f.sigma_mm = Eigen::Vector2d(0.03, 0.03);
-      in_flight.push_back(f);
-    }
-    while (!in_flight.empty() && in_flight.front().frame_time_s + 0.05 <= now) {  // 50 ms latency
-      m = in_flight.front();
-      in_flight.pop_front();
-    }
+    const EffectorMeasurement& m = cam.step(now, [this] { return true_pose(); });
     ctl->tick(now, m);
   }
   bool run_until_finished(std::int64_t id, double max_sim_s = 600) {
@@ -272,12 +254,12 @@ PathErrors run_shape(SimRig& rig, bool circle, std::int64_t id) {
   PathErrors out;
   double sq_cam = 0, sq_true = 0;
   int n = 0;
-  std::uint64_t seen = rig.m.generation;
+  std::uint64_t seen = rig.cam.latest().generation;
   while (rig.ctl->status().finished_id != id + 1 && rig.now < 1e5) {
     rig.step();
-    if (rig.ctl->status().mode != Mode::moving || rig.m.generation == seen) continue;
-    seen = rig.m.generation;
-    const double e_cam = err(rig.m.pose_mm);
+    if (rig.ctl->status().mode != Mode::moving || rig.cam.latest().generation == seen) continue;
+    seen = rig.cam.latest().generation;
+    const double e_cam = err(rig.cam.latest().pose_mm);
     const double e_true = err(rig.last_pose_mm);
     sq_cam += e_cam * e_cam;
     sq_true += e_true * e_true;

@@ -16,6 +16,7 @@ namespace cdpr {
 namespace {
 
 using test::BoardDouble;
+using test::CameraDouble;
 
 struct Rig {
   Config cfg;
@@ -24,13 +25,8 @@ struct Rig {
   double now = 0;
   BoardDouble board{&now};
   std::unique_ptr<Controller> ctl;
-  std::mt19937 rng{11};
-  std::normal_distribution<double> noise{0.0, 0.03};
-  std::uint64_t gen = 0;
-  double next_frame = 0;
-  EffectorMeasurement m;
+  CameraDouble cam{11};
   bool camera = true;
-  std::deque<EffectorMeasurement> in_flight;
 
   static Config make_config() {
     Config c = load_config(CDPR_SOURCE_DIR "/config/default.yaml");
@@ -83,20 +79,7 @@ struct Rig {
   }
   void step() {
     now += 0.002;
-    if (camera && now >= next_frame) {
-      next_frame += 1.0 / 30;
-      EffectorMeasurement f;
-      f.generation = ++gen;
-      f.frame_time_s = now;
-      f.found = true;
-      f.pose_mm = true_pose() + Eigen::Vector2d(noise(rng), noise(rng));
-      f.sigma_mm = Eigen::Vector2d(0.03, 0.03);
-      in_flight.push_back(f);
-    }
-    while (!in_flight.empty() && in_flight.front().frame_time_s + 0.05 <= now) {  // 50 ms latency
-      m = in_flight.front();
-      in_flight.pop_front();
-    }
+    const EffectorMeasurement& m = cam.step(now, [this] { return true_pose(); }, camera);
     ctl->tick(now, m);
   }
   bool run_until_finished(std::int64_t id, double max_sim_s = 120) {

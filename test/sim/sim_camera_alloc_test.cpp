@@ -9,23 +9,9 @@
 #include <vector>
 
 #include "cdpr/sim/scene_frameset.hpp"
+#include "alloc_counter.hpp"
 #include "cdpr/sim/sim_camera.hpp"
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace cdpr::sim {
 namespace {
@@ -39,14 +25,12 @@ long allocations_per_12_frames(const std::string& scene) {
   if (!(*cam)->render_jpeg({470, 450}, jpeg)) return -1;  // sizes `jpeg`
   long allocations = 0;
   {
-    g_allocations = 0;
-    g_counting = true;
+    const test::AllocationGate gate;
     for (int i = 0; i < 12; ++i) {
       const double a = 0.5 * i;
       if (!(*cam)->render_jpeg({470 + 60 * std::cos(a), 450 + 60 * std::sin(a)}, jpeg)) break;
     }
-    g_counting = false;
-    allocations = g_allocations.load();
+    allocations = gate.count();
   }
   if ((*cam)->frames() != 13u) return -1;
   return allocations;

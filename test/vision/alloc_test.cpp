@@ -7,35 +7,14 @@
 #include <new>
 
 #include "cdpr/vision/detector.hpp"
+#include "alloc_counter.hpp"
 #include "synth.hpp"
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace cdpr::vision {
 namespace {
 
-struct Gate {
-  Gate() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~Gate() { g_counting = false; }
-  long count() const { return g_allocations.load(); }
-};
+using Gate = ::cdpr::test::AllocationGate;
 
 cv::Mat scene(Point2 eff_px) {
   cv::Mat img = test::background(1920, 1080);
