@@ -83,16 +83,24 @@ ServoVerdict VisualServo::on_measurement(double frame_time_s, const Eigen::Vecto
   Eigen::Vector2d innovation = ideal - estimate_mm_;
   // Along the path, a bias and a timing error look the same (10 ms of execution lag is 1 mm at
   // 100 mm/s), and a timing error learned as bias turns into a path error at the next corner.
-  // So while moving, the along-path part is learned kAlongPathWeight as fast as the part
+  // So while moving, the along-path part is learned kAlongPathWeight (0) as fast as the part
   // across the path; at rest, all of it.
+  // Moving: the plan moved within the last kDirectionWindow_s, or moved at all within the last
+  // kSettleWindow_s (at a corner or the end the plan stops first and the robot, behind it,
+  // still arrives: what it shows then is timing, along the last direction).
+  Eigen::Vector2d direction = Eigen::Vector2d::Zero();
   Entry before{};
   if (lookup(frame_time_s - kDirectionWindow_s, before)) {
-    const Eigen::Vector2d v = (then.planned_mm - before.planned_mm) / kDirectionWindow_s;
-    if (v.norm() > kRestSpeed_mm_s) {
-      const Eigen::Vector2d t = v.normalized();
-      const double along = t.dot(innovation);
-      innovation += (kAlongPathWeight - 1.0) * along * t;
-    }
+    const Eigen::Vector2d d = then.planned_mm - before.planned_mm;
+    if (d.norm() > kRestSpeed_mm_s * kDirectionWindow_s) direction = d;
+  }
+  if (direction.isZero() && lookup(frame_time_s - kSettleWindow_s, before)) {
+    const Eigen::Vector2d d = then.planned_mm - before.planned_mm;
+    if (d.norm() > kRestSpeed_mm_s * kDirectionWindow_s) direction = d;
+  }
+  if (!direction.isZero()) {
+    const Eigen::Vector2d t = direction.normalized();
+    innovation += (kAlongPathWeight - 1.0) * t.dot(innovation) * t;
   }
   const bool consistent = previous_valid_ && (ideal - previous_ideal_mm_).norm() <= cfg_.outlier_gate_mm;
   previous_ideal_mm_ = ideal;

@@ -95,8 +95,8 @@ TEST(Homing, FailsCleanly) {
   EXPECT_EQ(nan.update(Eigen::Vector2d(std::nan(""), 450), 0.01), HomingState::failed);
 }
 
-// A 100 mm circle at 30 fps with 60 ms camera latency: the corrected path error falls well below
-// the open-loop error of the wrong model.
+// A 100 mm circle at 30 fps with 60 ms camera latency: the corrected path error (distance to the
+// circle) falls well below the open-loop error of the wrong model.
 TEST(VisualServo, CorrectsAPathWithLatencyCompensation) {
   const Plant plant = make_plant(0.015, 6.0);
   ServoConfig cfg;
@@ -127,9 +127,12 @@ TEST(VisualServo, CorrectsAPathWithLatencyCompensation) {
       servo.on_measurement(in_flight.front().t, in_flight.front().m, t);
       in_flight.erase(in_flight.begin());
     }
-    open_max = std::max(open_max, (plant.pose_for_command(planned) - planned).norm());
+    // Path error: distance to the circle (while moving, the servo corrects across the path;
+    // along it, bias and timing cannot be told apart).
+    auto off_circle = [&](const Eigen::Vector2d& p) { return std::abs((p - center).norm() - 50.0); };
+    open_max = std::max(open_max, off_circle(plant.pose_for_command(planned)));
     if (t > period) {  // second lap: converged
-      closed_sq += (actual - planned).squaredNorm();
+      closed_sq += off_circle(actual) * off_circle(actual);
       ++closed_n;
     }
   }

@@ -37,13 +37,16 @@ struct ServoStats {
 class VisualServo {
  public:
   static constexpr int kHistory = 512;
-  /// While moving, the part of the error along the path is learned this much slower than the
-  /// part across it (along the path, bias and timing look alike).
-  static constexpr double kAlongPathWeight = 0.1;
+  /// While moving, the part of the error along the path is learned with this weight relative to
+  /// the part across it: none, since along the path a bias and a timing error look alike (the
+  /// along-path part of a bias is learned when the path turns, or at rest).
+  static constexpr double kAlongPathWeight = 0.0;
   /// Faster than this (planned, mm/s) the effector counts as moving ...
   static constexpr double kRestSpeed_mm_s = 2.0;
-  /// ... over this window before the frame, s.
+  /// ... over this window before the frame, s, ...
   static constexpr double kDirectionWindow_s = 0.02;
+  /// ... or the plan moved at all within this window (the robot still arriving), s.
+  static constexpr double kSettleWindow_s = 0.3;
   /// The applied correction follows the estimate with this time constant, s ...
   static constexpr double kCorrectionTimeConstant_s = 0.15;
   /// ... and never faster than this, mm/s.
