@@ -31,7 +31,15 @@ constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
 // Ratio of chroma's to luma's edge slope from which chroma counts as full resolution (ramp).
 constexpr double kSharpCoarse = 0.92, kSharpFull = 0.97;
 constexpr int kMinInliers = 8;
+// The fine pass locates each profile's edge with its own levels next to the transition.
+constexpr bool kLocalLevels = true;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
+constexpr double kMaxPlateau = 0.15;    // |mean q - level| just beyond a profile's levels
+constexpr double kMaxLastRoundPx = 0.1;
+constexpr std::size_t kLevelNeighbours = 3;  // per side along the side, for a profile's levels
+// Profile levels are read this many blur sigmas from the edge (at least the edge window), at
+// most kMaxLevelPx (the fine pass's profiles reach window + 4.5 px).
+constexpr double kLevelSigmas = 2.2, kMaxLevelPx = 4.0;
 
 double median_inplace(std::vector<double>& v, std::size_t n) {
   auto mid = v.begin() + static_cast<std::ptrdiff_t>(n / 2);
@@ -83,9 +91,10 @@ bool fit_tls(const std::vector<Point2>& pts, const std::vector<double>& w, std::
 }
 
 // Robust line (Tukey biweight, IRLS). Returns the robust sigma and inlier count.
+// Each point's base weight is s.bw[i] (its inverse variance, relative), times its Tukey weight.
 bool fit_line_robust(RefineScratch& s, std::size_t n, Line& l, double& sigma, int& inliers) {
   if (n < static_cast<std::size_t>(kMinInliers)) return false;
-  std::fill(s.w.begin(), s.w.begin() + static_cast<std::ptrdiff_t>(n), 1.0);
+  std::copy(s.bw.begin(), s.bw.begin() + static_cast<std::ptrdiff_t>(n), s.w.begin());
   if (!fit_tls(s.pts, s.w, n, l)) return false;
   sigma = 0;
   for (int it = 0; it < 8; ++it) {
@@ -98,7 +107,7 @@ bool fit_line_robust(RefineScratch& s, std::size_t n, Line& l, double& sigma, in
     inliers = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const double u = s.res[i] / c;
-      s.w[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+      s.w[i] = std::abs(u) < 1 ? s.bw[i] * (1 - u * u) * (1 - u * u) : 0.0;
       if (s.w[i] > 0) ++inliers;
     }
     const Line before = l;
@@ -209,11 +218,179 @@ bool locate_edge(const double* e, int K, double d0, double h, double R, double i
   return n > 0 && asym / n < kMaxAsymmetry;
 }
 
+// Local levels (the fine pass). A profile's levels are read at d -+ r from its own edge estimate
+// d, r beyond the side's blur: for a point-symmetric blur, levels read at symmetric distances
+// keep q point-symmetric about the edge, so the area's fixed point is the edge, and nothing
+// farther than r + 0.5 px from the edge (plus the blur's reach) enters it: a bar, a disk's rim, a
+// texture or a light step beyond the transition moves neither the levels nor the area, unlike
+// levels fitted along the whole side. Each level is the median of that level over the profile and
+// its kLevelNeighbours neighbours on either side along the side (they share its surroundings
+// within a few px, and the median keeps a change of surroundings sharp), which averages the noise
+// of single samples. Three rounds of levels and area from the previous line (d = 0); a profile
+// whose last round still moves by more than kMaxLastRoundPx has levels on a slope and is dropped.
+struct LocalProfile {
+  const double* e;
+  int K;
+  double d0, h;
+  double lo_end() const { return d0; }
+  double hi_end() const { return d0 + (K - 1) * h; }
+  bool covers(double a, double b) const { return a >= lo_end() && b <= hi_end(); }
+  double value(double x) const {
+    const double u = (x - d0) / h;
+    const int i = std::clamp(static_cast<int>(u), 0, K - 2);
+    const double f = u - i;
+    return e[i] + f * (e[i + 1] - e[i]);
+  }
+  double level(double c) const { return (value(c - 0.5) + value(c) + value(c + 0.5)) / 3; }
+};
+
+// Fixed point of the area method for given levels, from d (the window +-w must stay inside).
+bool area_fixed_point(const double* e, int K, double d0, double h, double in, double out, double w, double& d) {
+  constexpr int kMaxK = 128;
+  if (K > kMaxK || K < 2 || in == out) return false;
+  double P[kMaxK];
+  P[0] = 0;
+  for (int i = 1; i < K; ++i) P[i] = P[i - 1] + 0.5 * h * (e[i - 1] + e[i]);
+  const Profile I{e, P, K, d0, h, 1.0 / h};
+  const double inv_c = 1.0 / (in - out);
+  for (int it = 0; it < 8; ++it) {
+    if (!(d - w > d0 && d + w < d0 + (K - 1) * h)) return false;
+    const double next = (d - w) + I.q_area(d - w, d + w, out, inv_c);
+    const bool done = std::abs(next - d) < 1e-3;
+    d = next;
+    if (done) return true;
+  }
+  return false;
+}
+
+// Is the transition at d clean? Point-symmetric about d within the levels' span (a cable, a speck
+// or a texture inside it breaks that), and level for another px beyond each level (else
+// something else starts right after the transition and its blur enters the levels).
+bool clean_transition(const LocalProfile& p, double d, double in, double out, double span, double& slope) {
+  if (!p.covers(d - span - 1.0, d + span + 1.0)) return false;
+  const double inv = 1.0 / (in - out);
+  slope = ((p.value(d - 1) - out) - (p.value(d + 1) - out)) * inv / 2;
+  const double step = std::max(kStepAcross, 0.5 * p.h);
+  double asym = 0;
+  int n = 0;
+  for (double x = step; x <= span; x += step, ++n) asym += std::abs((p.value(d + x) + p.value(d - x) - 2 * out) * inv - 1);
+  if (!(n > 0 && asym / n < kMaxAsymmetry)) return false;
+  double q_out = 0, q_in = 0;
+  for (int i = 0; i < 5; ++i) {  // mean q over the px past each level
+    const double x = span + 0.1 + 0.2 * i;
+    q_out += 0.2 * (p.value(d + x) - out) * inv;
+    q_in += 0.2 * (p.value(d - x) - out) * inv;
+  }
+  return std::abs(q_out) < kMaxPlateau && std::abs(q_in - 1) < kMaxPlateau;
+}
+
+double median_of(const double* v, const unsigned char* ok, std::size_t lo, std::size_t hi, double* tmp) {
+  std::size_t m = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    if (ok[i]) tmp[m++] = v[i];
+  }
+  if (m == 0) return 0;
+  std::nth_element(tmp, tmp + m / 2, tmp + m);
+  return tmp[m / 2];
+}
+
+// The blur of a side, px: per profile the spread (square root of the second moment) of the
+// main lobe of its differences (the samples around the steepest step, while they keep its sign
+// and 10 % of its size), which needs no levels; the median over every 2nd profile of the side.
+// For a Gaussian blur of sigma s it is sqrt(s^2 + 1/12 + 1/12) (pixels and differences).
+double side_blur_sigma(RefineScratch& s, std::size_t np, int stride, double h) {
+  std::size_t m = 0;
+  for (std::size_t j = 0; j < np; j += 2) {
+    const double* e = s.prof.data() + j * static_cast<std::size_t>(stride);
+    const int K = s.prof_k[j];
+    int imax = 0;
+    double gmax = 0;
+    for (int i = 0; i + 1 < K; ++i) {
+      const double g = e[i + 1] - e[i];
+      if (std::abs(g) > std::abs(gmax)) gmax = g, imax = i;
+    }
+    if (gmax == 0) continue;
+    int lo = imax, hi = imax;
+    auto in_lobe = [&](int i) { const double g = e[i + 1] - e[i]; return g * gmax > 0 && std::abs(g) > 0.1 * std::abs(gmax); };
+    while (lo > 0 && in_lobe(lo - 1)) --lo;
+    while (hi + 2 < K && in_lobe(hi + 1)) ++hi;
+    double sw = 0, sx = 0, sxx = 0;
+    for (int i = lo; i <= hi; ++i) {
+      const double g = std::abs(e[i + 1] - e[i]), x = (i + 0.5) * h;
+      sw += g, sx += g * x, sxx += g * x * x;
+    }
+    const double mean = sx / sw;
+    s.tmp[m++] = std::sqrt(std::max(sxx / sw - mean * mean, 0.0));
+  }
+  return m > 0 ? median_inplace(s.tmp, m) : 1.0;
+}
+
+// Half length of a fine pass's profiles: an edge up to `max_shift` from the start, its levels up
+// to kMaxLevelPx beyond and their span, and the plateau test's px past them.
+double fine_reach(double window_px, double max_shift) {
+  return max_shift + std::max(window_px, kMaxLevelPx) + 1.5 + 0.1;
+}
+
 // The mean of a profile over [c - 0.5, c + 0.5] (three samples of its interpolant): a level.
 [[gnu::always_inline]] inline double level_at(const double* e, int K, double d0, double h, double c) {
   const double P0[2] = {0, 0};
   const Profile I{e, P0, K, d0, h, 1.0 / h};
   return (I.value(c - 0.5) + I.value(c) + I.value(c + 0.5)) / 3;
+}
+
+// Every profile of a side with local levels (see LocalProfile). Fills s.prof_d (the edge of each
+// profile), and for the n accepted ones their indices (s.prof_k2) and base weights (s.bw: the
+// contrast squared, their inverse variance).
+void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, double r, double w, double min_contrast,
+                       double max_shift, std::size_t& n, double& slope_sum) {
+  constexpr std::size_t kNb = kLevelNeighbours;
+  auto prof = [&](std::size_t j) {
+    return LocalProfile{s.prof.data() + j * static_cast<std::size_t>(stride), s.prof_k[j], s.prof_d0[j], h};
+  };
+  std::fill(s.prof_ok.begin(), s.prof_ok.begin() + static_cast<std::ptrdiff_t>(np), 1);
+  std::fill(s.prof_d.begin(), s.prof_d.begin() + static_cast<std::ptrdiff_t>(np), 0.0);
+  double tmp[2 * kNb + 1];
+  for (int round = 0; round < 3; ++round) {
+    for (std::size_t j = 0; j < np; ++j) {
+      const LocalProfile p = prof(j);
+      const double d = s.prof_d[j];
+      if (s.prof_ok[j] && !p.covers(d - r - 0.5, d + r + 0.5)) s.prof_ok[j] = 0;
+      if (!s.prof_ok[j]) continue;
+      s.prof_in[j] = p.level(d - r);
+      s.prof_out[j] = p.level(d + r);
+    }
+    for (std::size_t j = 0; j < np; ++j) {
+      if (!s.prof_ok[j]) continue;
+      const std::size_t lo = j >= kNb ? j - kNb : 0, hi = std::min(np, j + kNb + 1);
+      const double in = median_of(s.prof_in.data(), s.prof_ok.data(), lo, hi, tmp);
+      const double out = median_of(s.prof_out.data(), s.prof_ok.data(), lo, hi, tmp);
+      s.lev_in[j] = in;
+      s.lev_out[j] = out;
+    }
+    for (std::size_t j = 0; j < np; ++j) {
+      if (!s.prof_ok[j]) continue;
+      const double start = s.prof_d[j];
+      double d = start;
+      const LocalProfile p = prof(j);
+      if (!(std::abs(s.lev_in[j] - s.lev_out[j]) > min_contrast) ||
+          !area_fixed_point(p.e, p.K, p.d0, h, s.lev_in[j], s.lev_out[j], w, d) || !(std::abs(d) <= max_shift) ||
+          (round == 2 && std::abs(d - start) > kMaxLastRoundPx)) {
+        s.prof_ok[j] = 0;
+        continue;
+      }
+      s.prof_d[j] = d;
+    }
+  }
+  n = 0;
+  slope_sum = 0;
+  for (std::size_t j = 0; j < np; ++j) {
+    double slope;
+    if (!s.prof_ok[j] || !clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, slope)) continue;
+    const double c = s.lev_in[j] - s.lev_out[j];
+    slope_sum += slope;
+    s.bw[n] = c * c;
+    s.prof_k2[n++] = static_cast<int>(j);
+  }
 }
 
 // Within this angle of an axis a side's profiles run along the signal's grid (columns across a
@@ -224,7 +401,7 @@ constexpr double kGridCos = 0.866;  // cos 30 deg
 
 template <class Signal>
 bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, double half_window, double level_reach,
-              double step_along, double min_contrast, bool sides_optional,
+              double step_along, double min_contrast, bool sides_optional, bool local_levels, double max_shift,
               const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out) {
   // Profile storage stride: the 0.5 px normal profile is the longest kind.
   const int Kmax = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
@@ -325,7 +502,30 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     out.contrast[k] = std::abs((ia + ib * t_mid) - (oa + ob * t_mid));
     std::size_t n = 0;
     double slope_sum = 0;
-    for (std::size_t j = 0; j < np; ++j) {
+    // From the previous pass's line (d = 0), each profile with its own levels next to its
+    // transition (see locate_edge_local), weighted by its contrast squared (inverse variance).
+    if (local_levels) {
+      // The levels must lie where the side's blur has ended (inside it the position is barely
+      // determined, and the plateau test drops the profile): kLevelSigmas blur sigmas out, the
+      // blur measured from the profiles themselves. On a coarse grid (4:2:0 chroma: a sample
+      // every 2 px) a step spreads over two samples whatever the image's blur: two samples out.
+      const double sigma = side_blur_sigma(s, np, Kmax, h);
+      const double r = std::clamp(std::max(kLevelSigmas * sigma, 2 * h), half_window, kMaxLevelPx);
+      locate_side_local(s, np, Kmax, h, r, half_window, min_contrast, max_shift, n, slope_sum);
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t j = static_cast<std::size_t>(s.prof_k2[i]);
+        Point2 p{s.prof_bx[j] + dir_x * s.prof_d[j], s.prof_by[j] + dir_y * s.prof_d[j]};
+        if (cam) p = cam->undistort(p);
+        s.pts[i] = p;
+        s.tmp[i] = std::abs(s.lev_in[j] - s.lev_out[j]);
+      }
+      // The side's contrast where it was measured (a trend along the side mixes surroundings:
+      // luma steps down onto a dark pulley and up onto a bright frame along one side).
+      out.contrast[k] = n > 0 ? median_inplace(s.tmp, n) : 0.0;
+    }
+    for (std::size_t j = 0; j < np && !local_levels; ++j) {
+      const double* e = s.prof.data() + j * static_cast<std::size_t>(Kmax);
+      double d_edge = 0, slope;
       const double t = s.prof_t[j];
       const double in = ia + ib * t, outv = oa + ob * t;
       const double contrast = in - outv;
@@ -334,12 +534,11 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       // (The luma step is negative on a light background: compare with its magnitude.)
       const double tol = 0.35 * std::abs(contrast);
       if (std::abs(s.prof_in[j] - in) > tol || std::abs(s.prof_out[j] - outv) > tol) continue;
-      const double* e = s.prof.data() + j * static_cast<std::size_t>(Kmax);
-      double d_edge, slope;
       if (!locate_edge(e, s.prof_k[j], s.prof_d0[j], h, R, in, outv, half_window, d_edge, slope)) continue;
       slope_sum += slope;
       Point2 p{s.prof_bx[j] + dir_x * d_edge, s.prof_by[j] + dir_y * d_edge};
       if (cam) p = cam->undistort(p);
+      s.bw[n] = 1.0;
       s.pts[n++] = p;
     }
     out.samples += static_cast<int>(np);
@@ -369,6 +568,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
 
 void RefineScratch::reserve(std::size_t n) {
   pts.resize(n);
+  bw.resize(n);
   prof_t.resize(n);
   prof.resize(n * 48);
   prof_in.resize(n);
@@ -377,6 +577,11 @@ void RefineScratch::reserve(std::size_t n) {
   prof_by.resize(n);
   prof_d0.resize(n);
   prof_k.resize(n);
+  prof_k2.resize(n);
+  prof_d.resize(n);
+  prof_ok.resize(n);
+  lev_in.resize(n);
+  lev_out.resize(n);
   res.resize(n);
   tmp.resize(n);
   w.resize(n);
@@ -422,7 +627,11 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
   out = first;
   SquareFit second;
   std::array<Line, 4> lines;
-  if (!one_pass(sig, first.corners_px, window_px + 3, window_px, window_px + 1, step_along_px, kMinLumaContrast, true, cam, scratch, lines, second)) return;
+  // From the chroma lines (within a few 0.1 px): a luma edge farther off is another edge.
+  if (!one_pass(sig, first.corners_px, fine_reach(window_px, 1.0), window_px, window_px + 1, step_along_px,
+                kMinLumaContrast, true, kLocalLevels, 1.0, cam, scratch, lines, second)) {
+    return;
+  }
   std::array<Line, 4> merged = first.lines;
   // Is the chroma full resolution? Known coarse on subsampled planes; on BGR it may be a JPEG
   // decode (chroma upsampled from half resolution: edges ~0.7 as steep as luma's on data/frames,
@@ -470,11 +679,15 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
   // Pass 1 from the coarse corners (a few px off) with longer profiles; pass 2 from pass 1.
   // Pass 2's profiles are centred on pass 1's lines (within ~0.1 px), so its levels are taken
   // right beyond the window.
-  const double reach[2] = {window_px + 7, window_px + 3};
+  const double max_shift = fine_only ? 2.5 : 1.5;
+  const double reach[2] = {window_px + 7, fine_reach(window_px, max_shift)};
   const double level_reach[2] = {window_px + 6, window_px + 1};
   const double steps[2] = {2.0, fine_step_px};
   for (int pass = fine_only ? 1 : 0; pass < 2; ++pass) {
-    if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, false, cam, scratch, lines, out)) {
+    // The fine pass starts from the coarse pass's lines (within ~1 px) or, in tracking, from the
+    // predicted corners (within ~2 px).
+    if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, false,
+                  kLocalLevels && pass == 1, max_shift, cam, scratch, lines, out)) {
       return false;
     }
     if (!finish_geometry(lines, cam, out)) return false;

@@ -40,10 +40,14 @@ struct SquareFit {
 
 struct RefineScratch {
   std::vector<Point2> pts;
+  std::vector<double> bw;  ///< base weight of each point in the line fit
   std::vector<double> res, tmp, w;
   std::vector<double> prof_t, prof_in, prof_out;  ///< per profile along one side
   std::vector<double> prof_bx, prof_by, prof_d0;  ///< its base point and first sample's distance
   std::vector<int> prof_k;                         ///< its sample count
+  std::vector<int> prof_k2;                        ///< indices of accepted profiles
+  std::vector<double> prof_d, lev_in, lev_out;     ///< local levels: edge and smoothed levels
+  std::vector<unsigned char> prof_ok;
   std::vector<double> prof;                        ///< the profiles' samples, one after another
   void reserve(std::size_t n);
 };
