@@ -39,11 +39,17 @@ nlohmann::json to_json(const std::string& image, const DetectionResult& r, doubl
   for (const auto& l : r.landmarks) {
     nlohmann::json c = nlohmann::json::array();
     for (const auto& p : l.corners_px) c.push_back(xy(p));
+    // Fit quality per side (top, right, bottom, left): which landmark is weak, and why.
+    const auto& rms = l.edge_rms_px;
     lms.push_back({{"name", std::string(l.name)},
                    {"size_mm", l.size_mm},
                    {"center_px", xy(l.center_px)},
                    {"corners_px", c},
-                   {"measured_size_mm", l.measured_size_mm}});
+                   {"measured_size_mm", l.measured_size_mm},
+                   {"quality",
+                    {{"edge_rms_px", nlohmann::json::array({rms[0], rms[1], rms[2], rms[3]})},
+                     {"profiles_per_side", l.profiles_per_side},
+                     {"luma_profiles_per_side", l.luma_profiles_per_side}}}});
   }
   nlohmann::json eff = nullptr;
   if (r.has_effector) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -124,7 +125,7 @@ struct LandmarkDetector::Impl {
   RefineScratch scratch;
   Assignment assign;
   DetectionResult result;
-  char msg[256] = {};
+  char msg[512] = {};
 
   // Tracking: the last quadrilateral (image px) per slot (fixed landmarks, then the effector).
   std::vector<std::array<Point2, 4>> track_quad;
@@ -178,7 +179,10 @@ struct LandmarkDetector::Impl {
     SquareFit first;
     // Full frame: every chroma column or row (2 px on 4:2:0 planes, 1 px on BGR).
     const double chroma_step = fine_only ? kChromaTrackStepPx : 1.0 / std::min(sig.gsx(), sig.gsy());
-    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only, chroma_step)) return false;
+    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only, chroma_step)) {
+      f = first;  // the reason it failed
+      return false;
+    }
     if (!cfg.refine_luma) {
       f = first;
     } else {
@@ -234,11 +238,15 @@ struct LandmarkDetector::Impl {
       set_error("the frame is too noisy to label (too many red regions)");
       return false;
     }
+    unmeasured = 0;
     for (const Blob& b : blob_list) {
       if (b.side_px < 0.7 * cfg.min_landmark_px || b.side_px > 1.3 * cfg.max_landmark_px) continue;
       if (b.fill < 0.75 || b.fill > 1.3 || b.side_ratio > 1.6) continue;  // disks, bars, clutter
       SquareFit f;
-      if (!refine(sig, luma, b.corners_px, f)) continue;
+      if (!refine(sig, luma, b.corners_px, f)) {
+        note_unmeasured(b, f);
+        continue;
+      }
       if (accept(f) && cands.size() < 64) cands.push_back(f);
     }
     classify(cands, cfg, assign);
@@ -251,6 +259,7 @@ struct LandmarkDetector::Impl {
         } else {
           set_error("fixed landmark %s not found", cfg.fixed_landmarks[i].name.c_str());
         }
+        append_unmeasured();
         report_found();
         return false;
       }
@@ -259,6 +268,7 @@ struct LandmarkDetector::Impl {
     if (assign.effector < 0) {
       report_found();
       set_error("effector landmark not found");
+      append_unmeasured();
       return false;
     }
     track_fit[nf] = cands[static_cast<std::size_t>(assign.effector)];
@@ -271,6 +281,47 @@ struct LandmarkDetector::Impl {
       }
     }
     return true;
+  }
+
+  // Red squares whose sides could not be measured (kept for the error message: the landmark a
+  // user misses is most likely one of them, and the reason says what to look at).
+  static constexpr int kMaxUnmeasured = 2;
+  struct Unmeasured {
+    Point2 center_px;
+    int side = -1, kept = 0, profiles = 0;
+  };
+  std::array<Unmeasured, kMaxUnmeasured> unmeasured_list{};
+  int unmeasured = 0;
+
+  void note_unmeasured(const Blob& b, const SquareFit& f) {
+    if (unmeasured >= kMaxUnmeasured) return;
+    Point2 c{0, 0};
+    for (const auto& p : b.corners_px) c = {c.x + p.x / 4, c.y + p.y / 4};
+    unmeasured_list[static_cast<std::size_t>(unmeasured++)] = {c, f.failed_side, f.failed_kept, f.failed_profiles};
+  }
+
+  // "...: a red square at (x, y) px could not be measured: its bottom side kept 3 of 40 edge
+  // profiles (needs 8)", for each square noted (fixed-size buffer: no allocation).
+  void append_unmeasured() {
+    static constexpr const char* kSide[4] = {"top", "right", "bottom", "left"};
+    std::size_t len = std::strlen(msg);
+    for (int i = 0; i < unmeasured && len + 1 < sizeof msg; ++i) {
+      const Unmeasured& u = unmeasured_list[static_cast<std::size_t>(i)];
+      const char* side = u.side >= 0 && u.side < 4 ? kSide[u.side] : "a";
+      int w;
+      if (u.profiles > 0) {
+        w = std::snprintf(msg + len, sizeof msg - len,
+                          "; a red square at (%.0f, %.0f) px could not be measured: its %s side kept %d of %d edge "
+                          "profiles (needs 8)", u.center_px.x, u.center_px.y, side, u.kept, u.profiles);
+      } else {
+        w = std::snprintf(msg + len, sizeof msg - len,
+                          "; a red square at (%.0f, %.0f) px could not be measured: its %s side has no clean edge "
+                          "within the image", u.center_px.x, u.center_px.y, side);
+      }
+      if (w < 0) break;
+      len = std::min(sizeof msg - 1, len + static_cast<std::size_t>(w));
+    }
+    result.error.assign(msg);
   }
 
   // Fixed landmarks found so far are still reported when the frame fails.
@@ -350,6 +401,9 @@ struct LandmarkDetector::Impl {
     l.side_px = f.side_px;
     l.measured_size_mm = scale > 0 ? f.side_px / scale : 0;
     l.edge_sigma_px = f.edge_sigma_px;
+    l.profiles_per_side = f.side_profiles;
+    l.edge_rms_px = f.side_rms_px;
+    l.luma_profiles_per_side = f.luma_profiles;
     result.landmarks.push_back(l);
   }
 
@@ -474,7 +528,7 @@ Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::
   }
   impl->blobs.set_threshold(cfg.excess_red_threshold);
   impl->result.landmarks.reserve(nf + 1);
-  impl->result.error.reserve(256);
+  impl->result.error.reserve(512);
   impl->cands.reserve(64);
   impl->blob_list.reserve(1024);
   impl->assign.fixed.reserve(nf);

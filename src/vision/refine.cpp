@@ -35,7 +35,8 @@ constexpr int kMinInliers = 8;
 constexpr bool kLocalLevels = true;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
 constexpr double kMaxPlateau = 0.15;    // |mean q - level| just beyond a profile's levels
-constexpr double kMaxLastRoundPx = 0.1;
+constexpr double kMaxPlateauCoarse = 0.3;  // the same on a subsampled chroma grid
+constexpr double kRereadPx = 0.25;  // an edge that moved farther re-reads its levels
 constexpr std::size_t kLevelNeighbours = 3;  // per side along the side, for a profile's levels
 // Profile levels are read this many blur sigmas from the edge (at least the edge window), at
 // most kMaxLevelPx (the fine pass's profiles reach window + 4.5 px).
@@ -227,7 +228,7 @@ bool locate_edge(const double* e, int K, double d0, double h, double R, double i
 // its kLevelNeighbours neighbours on either side along the side (they share its surroundings
 // within a few px, and the median keeps a change of surroundings sharp), which averages the noise
 // of single samples. Three rounds of levels and area from the previous line (d = 0); a profile
-// whose last round still moves by more than kMaxLastRoundPx has levels on a slope and is dropped.
+// still moving after three rounds has levels on a slope and is dropped.
 struct LocalProfile {
   const double* e;
   int K;
@@ -244,17 +245,14 @@ struct LocalProfile {
   double level(double c) const { return (value(c - 0.5) + value(c) + value(c + 0.5)) / 3; }
 };
 
-// Fixed point of the area method for given levels, from d (the window +-w must stay inside).
-bool area_fixed_point(const double* e, int K, double d0, double h, double in, double out, double w, double& d) {
-  constexpr int kMaxK = 128;
-  if (K > kMaxK || K < 2 || in == out) return false;
-  double P[kMaxK];
-  P[0] = 0;
-  for (int i = 1; i < K; ++i) P[i] = P[i - 1] + 0.5 * h * (e[i - 1] + e[i]);
-  const Profile I{e, P, K, d0, h, 1.0 / h};
+// Fixed point of the area method for given levels, from d (the window +-w must stay inside);
+// P: the profile's prefix sums (see Profile).
+bool area_fixed_point(const LocalProfile& p, const double* P, double in, double out, double w, double& d) {
+  if (p.K < 2 || in == out) return false;
+  const Profile I{p.e, P, p.K, p.d0, p.h, 1.0 / p.h};
   const double inv_c = 1.0 / (in - out);
   for (int it = 0; it < 8; ++it) {
-    if (!(d - w > d0 && d + w < d0 + (K - 1) * h)) return false;
+    if (!(d - w > p.lo_end() && d + w < p.hi_end())) return false;
     const double next = (d - w) + I.q_area(d - w, d + w, out, inv_c);
     const bool done = std::abs(next - d) < 1e-3;
     d = next;
@@ -276,12 +274,15 @@ bool clean_transition(const LocalProfile& p, double d, double in, double out, do
   for (double x = step; x <= span; x += step, ++n) asym += std::abs((p.value(d + x) + p.value(d - x) - 2 * out) * inv - 1);
   if (!(n > 0 && asym / n < kMaxAsymmetry)) return false;
   double q_out = 0, q_in = 0;
-  for (int i = 0; i < 5; ++i) {  // mean q over the px past each level
-    const double x = span + 0.1 + 0.2 * i;
-    q_out += 0.2 * (p.value(d + x) - out) * inv;
-    q_in += 0.2 * (p.value(d - x) - out) * inv;
+  for (int i = 0; i < 3; ++i) {  // mean q over the px past each level
+    const double x = span + 1.0 / 6 + i / 3.0;
+    q_out += (p.value(d + x) - out) * inv / 3;
+    q_in += (p.value(d - x) - out) * inv / 3;
   }
-  return std::abs(q_out) < kMaxPlateau && std::abs(q_in - 1) < kMaxPlateau;
+  // JPEG's 4:2:0 chroma rings by 10-20 % of a weak step for several samples (its 16 px blocks
+  // quantise a dim red coarsely): on a coarse grid the plateau may only be roughly level.
+  const double tol = p.h > 1.5 ? kMaxPlateauCoarse : kMaxPlateau;
+  return std::abs(q_out) < tol && std::abs(q_in - 1) < tol;
 }
 
 double median_of(const double* v, const unsigned char* ok, std::size_t lo, std::size_t hi, double* tmp) {
@@ -344,48 +345,64 @@ double fine_reach(double window_px, double max_shift) {
 void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, double r, double w, double min_contrast,
                        double max_shift, std::size_t& n, double& slope_sum) {
   constexpr std::size_t kNb = kLevelNeighbours;
-  auto prof = [&](std::size_t j) {
-    return LocalProfile{s.prof.data() + j * static_cast<std::size_t>(stride), s.prof_k[j], s.prof_d0[j], h};
+  const std::size_t st = static_cast<std::size_t>(stride);
+  auto prof = [&](std::size_t j) { return LocalProfile{s.prof.data() + j * st, s.prof_k[j], s.prof_d0[j], h}; };
+  auto read_levels = [&](std::size_t j) {
+    const LocalProfile p = prof(j);
+    const double d = s.prof_d[j];
+    if (!p.covers(d - r - 0.5, d + r + 0.5)) {
+      s.prof_ok[j] = 0;
+      return;
+    }
+    s.prof_in[j] = p.level(d - r);
+    s.prof_out[j] = p.level(d + r);
   };
-  std::fill(s.prof_ok.begin(), s.prof_ok.begin() + static_cast<std::ptrdiff_t>(np), 1);
-  std::fill(s.prof_d.begin(), s.prof_d.begin() + static_cast<std::ptrdiff_t>(np), 0.0);
+  for (std::size_t j = 0; j < np; ++j) {
+    s.prof_ok[j] = 1;
+    s.prof_d[j] = 0;
+    s.prof_move[j] = 1e9;  // every profile reads its levels and locates its edge in round 1
+    // Prefix sums of the profile's trapezoids, once: every area below is two look-ups.
+    const double* e = s.prof.data() + j * st;
+    double* P = s.prof_P.data() + j * st;
+    P[0] = 0;
+    for (int i = 1; i < s.prof_k[j]; ++i) P[i] = P[i - 1] + 0.5 * h * (e[i - 1] + e[i]);
+  }
   double tmp[2 * kNb + 1];
+  // Round 1 from the previous line; a profile whose edge moved by more than kRereadPx reads its
+  // levels again at its new edge (levels beyond the blur hardly change with d, so the rounds end
+  // after one or two; tracking starts up to ~2 px off and may need the third).
   for (int round = 0; round < 3; ++round) {
+    bool any = false;
     for (std::size_t j = 0; j < np; ++j) {
-      const LocalProfile p = prof(j);
-      const double d = s.prof_d[j];
-      if (s.prof_ok[j] && !p.covers(d - r - 0.5, d + r + 0.5)) s.prof_ok[j] = 0;
-      if (!s.prof_ok[j]) continue;
-      s.prof_in[j] = p.level(d - r);
-      s.prof_out[j] = p.level(d + r);
+      if (s.prof_ok[j] && s.prof_move[j] > kRereadPx) read_levels(j);
     }
     for (std::size_t j = 0; j < np; ++j) {
-      if (!s.prof_ok[j]) continue;
+      if (!s.prof_ok[j] || !(s.prof_move[j] > kRereadPx)) continue;
+      any = true;
       const std::size_t lo = j >= kNb ? j - kNb : 0, hi = std::min(np, j + kNb + 1);
-      const double in = median_of(s.prof_in.data(), s.prof_ok.data(), lo, hi, tmp);
-      const double out = median_of(s.prof_out.data(), s.prof_ok.data(), lo, hi, tmp);
-      s.lev_in[j] = in;
-      s.lev_out[j] = out;
-    }
-    for (std::size_t j = 0; j < np; ++j) {
-      if (!s.prof_ok[j]) continue;
+      s.lev_in[j] = median_of(s.prof_in.data(), s.prof_ok.data(), lo, hi, tmp);
+      s.lev_out[j] = median_of(s.prof_out.data(), s.prof_ok.data(), lo, hi, tmp);
       const double start = s.prof_d[j];
       double d = start;
       const LocalProfile p = prof(j);
       if (!(std::abs(s.lev_in[j] - s.lev_out[j]) > min_contrast) ||
-          !area_fixed_point(p.e, p.K, p.d0, h, s.lev_in[j], s.lev_out[j], w, d) || !(std::abs(d) <= max_shift) ||
-          (round == 2 && std::abs(d - start) > kMaxLastRoundPx)) {
+          !area_fixed_point(p, s.prof_P.data() + j * st, s.lev_in[j], s.lev_out[j], w, d) ||
+          !(std::abs(d) <= max_shift)) {
         s.prof_ok[j] = 0;
         continue;
       }
       s.prof_d[j] = d;
+      s.prof_move[j] = std::abs(d - start);
     }
+    if (!any) break;
   }
   n = 0;
   slope_sum = 0;
   for (std::size_t j = 0; j < np; ++j) {
     double slope;
-    if (!s.prof_ok[j] || !clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, slope)) continue;
+    // Still moving after three rounds: its levels lie on a slope (a blur wider than r, clutter).
+    if (!s.prof_ok[j] || s.prof_move[j] > kRereadPx) continue;
+    if (!clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, slope)) continue;
     const double c = s.lev_in[j] - s.lev_out[j];
     slope_sum += slope;
     s.bw[n] = c * c;
@@ -411,7 +428,12 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
   for (std::size_t k = 0; k < 4; ++k) {
     const Point2 a = quad[k], b = quad[(k + 1) % 4];
     const double L = std::hypot(b.x - a.x, b.y - a.y);
-    if (!(L > 4 * R)) return false;
+    out.side_profiles[k] = 0;
+    out.side_rms_px[k] = 0;
+    if (!(L > 4 * R)) {
+      out.failed_side = static_cast<int>(k);
+      return false;
+    }
     const double ux = (b.x - a.x) / L, uy = (b.y - a.y) / L;
     const double nx = uy, ny = -ux;  // outward for TL, TR, BR, BL on screen
     const double margin = R + 2;
@@ -493,6 +515,9 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     out.contrast[k] = 0;
     if (np < static_cast<std::size_t>(kMinInliers)) {
       if (sides_optional) continue;
+      out.failed_side = static_cast<int>(k);
+      out.failed_kept = 0;
+      out.failed_profiles = static_cast<int>(np);
       return false;
     }
     double ia, ib, oa, ob;
@@ -546,7 +571,12 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     double sigma = 0;
     int inl = 0;
     if (!fit_line_robust(s, n, lines[k], sigma, inl)) {
-      if (!sides_optional) return false;
+      if (!sides_optional) {
+        out.failed_side = static_cast<int>(k);
+        out.failed_kept = static_cast<int>(n);
+        out.failed_profiles = static_cast<int>(np);
+        return false;
+      }
       out.contrast[k] = 0;
       continue;
     }
@@ -557,6 +587,12 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       lines[k].c = -lines[k].c;
     }
     out.inliers += inl;
+    out.side_profiles[k] = inl;
+    double r2 = 0;  // RMS of the kept edge points about the line
+    for (std::size_t i = 0; i < n; ++i) {
+      if (s.w[i] > 0) r2 += s.res[i] * s.res[i];
+    }
+    out.side_rms_px[k] = std::sqrt(r2 / inl);
     out.line_sigma_px[k] = sigma / std::sqrt(static_cast<double>(inl));
     sigma_sum += sigma;
   }
@@ -579,6 +615,8 @@ void RefineScratch::reserve(std::size_t n) {
   prof_k.resize(n);
   prof_k2.resize(n);
   prof_d.resize(n);
+  prof_move.resize(n);
+  prof_P.resize(n * 48);
   prof_ok.resize(n);
   lev_in.resize(n);
   lev_out.resize(n);
@@ -625,6 +663,7 @@ template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
                   RefineScratch& scratch, SquareFit& out, double step_along_px, bool chroma_subsampled) {
   out = first;
+  out.luma_profiles = {0, 0, 0, 0};
   SquareFit second;
   std::array<Line, 4> lines;
   // From the chroma lines (within a few 0.1 px): a luma edge farther off is another edge.
@@ -666,6 +705,7 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     // Sigma of the weighted mean of two independent estimates.
     out.line_sigma_px[k] = std::hypot(wa * sa, wb * sb) / (wa + wb);
   }
+  out.luma_profiles = second.side_profiles;
   if (!finish_geometry(merged, cam, out)) out = first;
 }
 

@@ -36,6 +36,12 @@ struct SquareFit {
   double side_px = 0;                     ///< mean side (ideal image)
   double side_ratio = 0;                  ///< longest / shortest side
   int inliers = 0, samples = 0;
+  std::array<int, 4> side_profiles{};      ///< edge profiles kept per side by its line fit
+  std::array<double, 4> side_rms_px{};     ///< RMS of those edge points about the side's line
+  std::array<int, 4> luma_profiles{};      ///< the same for the luma refit merged in (0: none)
+  /// Why a refinement failed: the side (top, right, bottom, left; -1 none), the profiles it kept
+  /// and those it had (a side too short for its profiles: both 0).
+  int failed_side = -1, failed_kept = 0, failed_profiles = 0;
 };
 
 struct RefineScratch {
@@ -47,6 +53,8 @@ struct RefineScratch {
   std::vector<int> prof_k;                         ///< its sample count
   std::vector<int> prof_k2;                        ///< indices of accepted profiles
   std::vector<double> prof_d, lev_in, lev_out;     ///< local levels: edge and smoothed levels
+  std::vector<double> prof_move;                   ///< how far the edge moved in its last round
+  std::vector<double> prof_P;                      ///< the profiles' prefix sums
   std::vector<unsigned char> prof_ok;
   std::vector<double> prof;                        ///< the profiles' samples, one after another
   void reserve(std::size_t n);

@@ -37,6 +37,12 @@ struct LandmarkResult {
   double side_px = 0;                ///< mean side length in the image
   double measured_size_mm = 0;       ///< side length measured through the plane model
   double edge_sigma_px = 0;          ///< robust 1-sigma of the edge samples about the fitted lines
+  // Fit quality, per side (top, right, bottom, left in the image): how many edge profiles each
+  // side's line kept and the RMS of their edge points about it, for the excess-red fit and for
+  // the luma refit merged into it (0 profiles: that side kept the excess-red line alone).
+  std::array<int, 4> profiles_per_side{};
+  std::array<double, 4> edge_rms_px{};
+  std::array<int, 4> luma_profiles_per_side{};
 };
 
 struct EffectorResult {
