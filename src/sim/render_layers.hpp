@@ -33,6 +33,71 @@ void paint_background(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed)
 void fill_polygon(Canvas& canvas, CoverageRaster& raster, std::span<const Eigen::Vector2d> polygon_px,
                   const Bgr& colour);
 
+/// As fill_polygon, with a colour per pixel: shade(x, y) -> Bgr (texture, paper). The coverage
+/// is the same exact one; only the colour composited over the canvas varies.
+template <class Shade>
+void fill_polygon_shaded(Canvas& canvas, CoverageRaster& raster, std::span<const Eigen::Vector2d> polygon_px,
+                         Shade&& shade) {
+  raster.rasterize(polygon_px, canvas.width, canvas.height);
+  for (int r = 0; r < raster.rows(); ++r) {
+    const int y = raster.y0() + r;
+    float* row = canvas.bgr.data() + (static_cast<std::ptrdiff_t>(y) * canvas.width + raster.x0()) * 3;
+    for (int c = 0; c < raster.cols(); ++c) {
+      const float a = static_cast<float>(raster.at(c, r));
+      if (a <= 0.0f) continue;
+      const Bgr colour = shade(raster.x0() + c, y);
+      float* p = row + 3 * c;
+      p[0] += a * (static_cast<float>(colour.b) - p[0]);
+      p[1] += a * (static_cast<float>(colour.g) - p[1]);
+      p[2] += a * (static_cast<float>(colour.r) - p[2]);
+    }
+  }
+}
+
+/// Where a landmark is, for the surroundings placed against it.
+struct LandmarkPose {
+  Eigen::Vector3d center_mm = Eigen::Vector3d::Zero();
+  double size_mm = 0;
+  double rotation_rad = 0;  ///< in its plane, about its centre
+  Eigen::Vector2d center_px = Eigen::Vector2d::Zero();
+};
+
+/// The world outline (the landmark's plane) of a strip beside a landmark side.
+std::vector<Eigen::Vector3d> side_strip_outline(const LandmarkPose& lm, const SideStrip& strip);
+
+/// The colour of a strip at a pixel: its colour, or its pattern (4 x 4 samples per pixel) laid
+/// out in the image along and across the landmark side.
+class StripShade {
+ public:
+  StripShade(const CameraModel& cam, const LandmarkPose& lm, const SideStrip& strip);
+  Bgr operator()(int x, int y) const;
+
+ private:
+  SideStrip strip_;
+  Eigen::Vector2d origin_px_, along_, across_;
+};
+
+/// The paper's gain at a pixel: 1 + level * smooth field + grain * fine noise (PaperTexture).
+class PaperShade {
+ public:
+  PaperShade(const PaperTexture& paper, const Bgr& colour, std::uint64_t seed)
+      : paper_(paper), colour_(colour), seed_(seed) {}
+  double gain(int x, int y) const;
+  Bgr operator()(int x, int y) const {
+    const double g = gain(x, y);
+    return {colour_.b * g, colour_.g * g, colour_.r * g};
+  }
+
+ private:
+  PaperTexture paper_;
+  Bgr colour_;
+  std::uint64_t seed_;
+};
+
+/// Shadow bands and light ramps (SceneSpec), multiplied into the canvas. centres_px: the
+/// landmarks' image centres, fixed landmarks in order, then the effector.
+void apply_local_light(Canvas& canvas, const SceneSpec& spec, std::span<const Eigen::Vector2d> centres_px);
+
 /// Light, defocus, motion blur, vignetting, sensor noise, then 8-bit quantisation.
 void develop(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, Image& out);
 

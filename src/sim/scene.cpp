@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <optional>
 #include <string>
 
@@ -63,20 +64,25 @@ Poly3 strip(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double w) {
 }
 
 
+// The world corners of a square turned by angle_rad in its plane, in the order of rectangle().
+std::array<Eigen::Vector3d, 4> square_corners(const Eigen::Vector3d& c, double size_mm, double angle_rad) {
+  const Poly3 p = rectangle(c.head<2>(), size_mm, size_mm, angle_rad, c.z());
+  return {p[0], p[1], p[2], p[3]};
+}
+
 LandmarkTruth square_truth(const CameraModel& cam, const std::string& name, double size_mm,
-                           const Eigen::Vector3d& c) {
+                           const Eigen::Vector3d& c, double angle_rad = 0.0) {
   LandmarkTruth t;
   t.name = name;
   t.size_mm = size_mm;
   t.center_mm = c;
   t.center_px = cam.project(c);
-  const double h = 0.5 * size_mm;
-  const std::array<Eigen::Vector3d, 4> world{c + Eigen::Vector3d(-h, -h, 0), c + Eigen::Vector3d(h, -h, 0),
-                                             c + Eigen::Vector3d(h, h, 0), c + Eigen::Vector3d(-h, h, 0)};
+  const auto world = square_corners(c, size_mm, angle_rad);
   std::array<Eigen::Vector2d, 4> px;
   for (int i = 0; i < 4; ++i) px[i] = cam.project(world[i]);
-  // World order is TL, TR, BR, BL for a camera that is not rolled by more than 45 degrees; pick
-  // the image's top-left by direction from the centre so a larger roll still orders correctly.
+  // World order is TL, TR, BR, BL for a camera (and a landmark turn) of less than 45 degrees
+  // roll; pick the image's top-left by direction from the centre so a larger roll still orders
+  // correctly.
   int first = 0;
   double best = -1e300;
   for (int i = 0; i < 4; ++i) {
@@ -96,6 +102,46 @@ LandmarkTruth square_truth(const CameraModel& cam, const std::string& name, doub
   return t;
 }
 
+bool finite_all(std::initializer_list<double> v) {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
+// The surroundings' numbers: landmarks they refer to exist, sizes positive, all finite.
+Result<void> check_surroundings(const SceneSpec& spec) {
+  const int n = static_cast<int>(spec.fixed_landmarks.size());
+  auto known = [n](int landmark) { return landmark == kEffectorLandmark || (landmark >= 0 && landmark < n); };
+  for (const auto& d : spec.pulley_diameters_mm) {
+    if (d && !(*d > 0 && std::isfinite(*d))) return fail("pulley diameters must be positive");
+  }
+  if (!std::isfinite(spec.effector_rotation_deg)) return fail("effector rotation must be finite");
+  for (const auto& s : spec.side_strips) {
+    if (!known(s.landmark) || s.side < 0 || s.side > 3) return fail("side strip: no such landmark or side");
+    if (!finite_all({s.gap_mm, s.width_mm, s.length_mm, s.offset_mm, s.texture_period_px}) || !(s.width_mm > 0) ||
+        s.length_mm < 0 || !(s.texture_period_px > 0)) {
+      return fail("side strip: width and texture period must be positive, all numbers finite");
+    }
+  }
+  for (const auto& b : spec.shadow_bands) {
+    if (!known(b.landmark)) return fail("shadow band: no such landmark");
+    if (!finite_all({b.angle_deg, b.offset_px, b.width_px, b.factor, b.softness_px}) || !(b.width_px > 0) ||
+        !(b.factor > 0) || b.softness_px < 0) {
+      return fail("shadow band: width and factor must be positive, softness not negative");
+    }
+  }
+  for (const auto& r : spec.light_ramps) {
+    if (!known(r.landmark)) return fail("light ramp: no such landmark");
+    if (!finite_all({r.angle_deg, r.change, r.length_px}) || !(r.length_px > 0) || std::abs(r.change) >= 2.0) {
+      return fail("light ramp: length must be positive and |change| below 2");
+    }
+  }
+  const auto& p = spec.paper;
+  if (!finite_all({p.level_variation, p.level_cell_px, p.grain}) || !(p.level_cell_px > 0) ||
+      std::abs(p.level_variation) + std::abs(p.grain) >= 1.0) {
+    return fail("paper texture: cell size must be positive and the variations sum below 1");
+  }
+  return {};
+}
+
 bool inside_image(const CameraIntrinsics& k, const Eigen::Vector2d& p, double margin) {
   return p.x() >= margin && p.y() >= margin && p.x() <= k.width_px - 1 - margin && p.y() <= k.height_px - 1 - margin;
 }
@@ -105,6 +151,7 @@ Result<Layout> make_layout(const SceneSpec& spec, const Eigen::Vector2d& effecto
     return fail("effector position must be finite");
   }
   if (!(spec.effector_size_mm > 0) || !(spec.platform_size_mm > 0)) return fail("effector sizes must be positive");
+  if (auto ok = check_surroundings(spec); !ok) return std::unexpected(ok.error());
   auto cam = CameraModel::create(spec.camera, spec.placement);
   if (!cam) return std::unexpected(cam.error());
   Layout l{*cam, {}, {}, {}};
@@ -114,7 +161,8 @@ Result<Layout> make_layout(const SceneSpec& spec, const Eigen::Vector2d& effecto
     l.truth.landmarks.push_back(square_truth(l.camera, f.name, f.size_mm, {f.center_mm.x(), f.center_mm.y(), 0.0}));
   }
   const Eigen::Vector3d eff(effector_mm.x(), effector_mm.y(), spec.effector_plane_offset_mm);
-  l.truth.landmarks.push_back(square_truth(l.camera, "effector", spec.effector_size_mm, eff));
+  l.truth.landmarks.push_back(
+      square_truth(l.camera, "effector", spec.effector_size_mm, eff, deg_to_rad(spec.effector_rotation_deg)));
   for (const auto& t : l.truth.landmarks) {
     if (l.camera.depth_mm(t.center_mm) <= 1.0) return fail("landmark " + t.name + " is behind the camera");
     for (const auto& c : t.corners_px) {
@@ -199,24 +247,40 @@ Result<SceneTruth> scene_truth(const SceneSpec& spec, const Eigen::Vector2d& eff
   return std::move(l->truth);
 }
 
-Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm) {
-  auto layout = make_layout(spec, effector_mm);
-  if (!layout) return std::unexpected(layout.error());
-  const CameraModel& cam = layout->camera;
-  detail::Canvas canvas{spec.camera.width_px, spec.camera.height_px, {}};
-  canvas.bgr.resize(static_cast<std::size_t>(canvas.width) * canvas.height * 3);
-  detail::paint_background(canvas, spec, spec.seed * 0x100000001B3ull + 1);
+namespace {
 
-  CoverageRaster raster;
-  std::vector<Eigen::Vector2d> px;
-  auto draw = [&](const Poly3& world, const Bgr& colour) -> Result<void> {
+// World polygons onto the canvas through the camera, with exact coverage.
+struct Painter {
+  const CameraModel& cam;
+  detail::Canvas& canvas;
+  CoverageRaster raster{};
+  std::vector<Eigen::Vector2d> px{};
+
+  Result<void> fill(const Poly3& world, const Bgr& colour) {
     if (auto ok = project_outline(cam, world, px); !ok) return ok;
     detail::fill_polygon(canvas, raster, px, colour);
     return {};
-  };
-  const double z_eff = spec.effector_plane_offset_mm;
-  const Eigen::Vector3d eff(effector_mm.x(), effector_mm.y(), z_eff);
-  // Back to front: frame bars, pulleys, cables, platform, landmarks, distractors, crossing cables.
+  }
+  template <class Shade>
+  Result<void> fill_shaded(const Poly3& world, Shade&& shade) {
+    if (auto ok = project_outline(cam, world, px); !ok) return ok;
+    detail::fill_polygon_shaded(canvas, raster, px, shade);
+    return {};
+  }
+};
+
+std::vector<detail::LandmarkPose> landmark_poses(const SceneSpec& spec, const SceneTruth& truth) {
+  std::vector<detail::LandmarkPose> out;
+  for (std::size_t i = 0; i < truth.landmarks.size(); ++i) {
+    const LandmarkTruth& t = truth.landmarks[i];
+    const bool effector = i + 1 == truth.landmarks.size();
+    out.push_back({t.center_mm, t.size_mm, effector ? deg_to_rad(spec.effector_rotation_deg) : 0.0, t.center_px});
+  }
+  return out;
+}
+
+// The robot's frame: four bars around the pulleys, then the pulley disks.
+Result<void> draw_frame(Painter& paint, const SceneSpec& spec) {
   const Eigen::Vector2d lo = spec.frame_min_mm, hi = spec.frame_max_mm;
   const double bar = spec.frame_bar_mm;
   const Eigen::Vector2d mid = 0.5 * (lo + hi);
@@ -226,33 +290,83 @@ Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d&
                                   rectangle({lo.x() + 0.5 * bar, mid.y()}, bar, size.y(), 0, 0),
                                   rectangle({hi.x() - 0.5 * bar, mid.y()}, bar, size.y(), 0, 0)};
   for (const auto& b : bars) {
-    if (auto ok = draw(b, spec.frame_colour); !ok) return std::unexpected(ok.error());
+    if (auto ok = paint.fill(b, spec.frame_colour); !ok) return ok;
   }
-  for (const auto& p : spec.pulleys_mm) {
-    if (auto ok = draw(disk(p, spec.pulley_diameter_mm, 0.0), spec.pulley_colour); !ok) return std::unexpected(ok.error());
+  for (std::size_t i = 0; i < spec.pulleys_mm.size(); ++i) {
+    const double dia = spec.pulley_diameters_mm[i].value_or(spec.pulley_diameter_mm);
+    const Bgr colour = spec.pulley_colours[i].value_or(spec.pulley_colour);
+    if (auto ok = paint.fill(disk(spec.pulleys_mm[i], dia, 0.0), colour); !ok) return ok;
   }
-  if (spec.draw_cables) {
-    for (const auto& p : spec.pulleys_mm) {
-      if (auto ok = draw(strip({p.x(), p.y(), 0.0}, eff, spec.cable_diameter_mm), spec.cable_colour); !ok) {
-        return std::unexpected(ok.error());
-      }
+  return {};
+}
+
+// The strips beside the fixed landmarks (effector = false) or beside the effector.
+Result<void> draw_strips(Painter& paint, const SceneSpec& spec, std::span<const detail::LandmarkPose> poses,
+                         bool effector) {
+  for (const auto& s : spec.side_strips) {
+    if ((s.landmark == kEffectorLandmark) != effector) continue;
+    const auto& lm = effector ? poses.back() : poses[static_cast<std::size_t>(s.landmark)];
+    if (auto ok = paint.fill_shaded(detail::side_strip_outline(lm, s), detail::StripShade(paint.cam, lm, s)); !ok) {
+      return ok;
     }
   }
-  if (auto ok = draw(rectangle(effector_mm, spec.platform_size_mm, spec.platform_size_mm, 0, z_eff), spec.platform_colour);
-      !ok) {
-    return std::unexpected(ok.error());
-  }
-  for (const auto& t : layout->truth.landmarks) {
-    const Poly3 sq = rectangle(t.center_mm.head<2>(), t.size_mm, t.size_mm, 0, t.center_mm.z());
-    if (auto ok = draw(sq, spec.landmark_colour); !ok) return std::unexpected(ok.error());
-  }
-  for (const auto& d : layout->distractors) {
-    if (auto ok = draw(d.outline, spec.landmark_colour); !ok) return std::unexpected(ok.error());
-  }
-  for (const auto& c : layout->crossing_cables) {
-    if (auto ok = draw(c, spec.crossing_cable_colour); !ok) return std::unexpected(ok.error());
-  }
+  return {};
+}
 
+// Red paper (landmarks and the red distractors), with the paper's texture when it has one.
+Result<void> draw_paper(Painter& paint, const SceneSpec& spec, const Poly3& outline) {
+  if (spec.paper.level_variation == 0.0 && spec.paper.grain == 0.0) return paint.fill(outline, spec.landmark_colour);
+  return paint.fill_shaded(outline, detail::PaperShade(spec.paper, spec.landmark_colour, spec.seed * 0x2545F4914F6CDD1Dull + 3));
+}
+
+Result<void> draw_scene(Painter& paint, const SceneSpec& spec, const Layout& layout, const Eigen::Vector2d& effector_mm) {
+  const double z_eff = spec.effector_plane_offset_mm;
+  const Eigen::Vector3d eff(effector_mm.x(), effector_mm.y(), z_eff);
+  const auto poses = landmark_poses(spec, layout.truth);
+  // Back to front: frame bars, pulleys, strips beside the fixed landmarks, cables, platform,
+  // strips on it, landmarks, distractors, crossing cables.
+  if (auto ok = draw_frame(paint, spec); !ok) return ok;
+  if (auto ok = draw_strips(paint, spec, poses, false); !ok) return ok;
+  if (spec.draw_cables) {
+    for (const auto& p : spec.pulleys_mm) {
+      if (auto ok = paint.fill(strip({p.x(), p.y(), 0.0}, eff, spec.cable_diameter_mm), spec.cable_colour); !ok) return ok;
+    }
+  }
+  const double turn = deg_to_rad(spec.effector_rotation_deg);
+  const Poly3 platform = rectangle(effector_mm, spec.platform_size_mm, spec.platform_size_mm, turn, z_eff);
+  if (auto ok = paint.fill(platform, spec.platform_colour); !ok) return ok;
+  if (auto ok = draw_strips(paint, spec, poses, true); !ok) return ok;
+  for (const auto& lm : poses) {
+    if (auto ok = draw_paper(paint, spec, rectangle(lm.center_mm.head<2>(), lm.size_mm, lm.size_mm, lm.rotation_rad,
+                                                    lm.center_mm.z()));
+        !ok) {
+      return ok;
+    }
+  }
+  for (const auto& d : layout.distractors) {
+    if (auto ok = draw_paper(paint, spec, d.outline); !ok) return ok;
+  }
+  for (const auto& c : layout.crossing_cables) {
+    if (auto ok = paint.fill(c, spec.crossing_cable_colour); !ok) return ok;
+  }
+  return {};
+}
+
+}  // namespace
+
+Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm) {
+  auto layout = make_layout(spec, effector_mm);
+  if (!layout) return std::unexpected(layout.error());
+  detail::Canvas canvas{spec.camera.width_px, spec.camera.height_px, {}};
+  canvas.bgr.resize(static_cast<std::size_t>(canvas.width) * canvas.height * 3);
+  detail::paint_background(canvas, spec, spec.seed * 0x100000001B3ull + 1);
+  Painter paint{layout->camera, canvas};
+  if (auto ok = draw_scene(paint, spec, *layout, effector_mm); !ok) return std::unexpected(ok.error());
+  if (!spec.shadow_bands.empty() || !spec.light_ramps.empty()) {
+    std::vector<Eigen::Vector2d> centres;
+    for (const auto& t : layout->truth.landmarks) centres.push_back(t.center_px);
+    detail::apply_local_light(canvas, spec, centres);
+  }
   RenderedFrame frame;
   detail::develop(canvas, spec, spec.seed * 0x9E3779B97F4A7C15ull + 7, frame.image);
   frame.truth = std::move(layout->truth);

@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,60 @@ struct DistractorSpec {
   double crossing_cable_width_mm = 4.0;
 };
 
+/// The effector in SceneSpec's landmark-relative surroundings (any other value indexes
+/// fixed_landmarks).
+inline constexpr int kEffectorLandmark = -1;
+
+/// Pattern on a SideStrip, in image pixels along and across the landmark side.
+enum class StripTexture { none, checker, stripes_along, stripes_across };
+
+/// Material right beside one side of a landmark, in the landmark's plane and behind it: a frame
+/// bar a few mm from the side, a textured part, a reddish part (orange, wood, pink). It is what a
+/// real landmark's edge is seen against, so the detector's edge model meets it within a few px.
+/// Sides are in the landmark's own frame (they turn with a rotated effector).
+struct SideStrip {
+  int landmark = 0;        ///< index into fixed_landmarks, or kEffectorLandmark
+  int side = 0;            ///< 0 top (-y), 1 right (+x), 2 bottom (+y), 3 left (-x)
+  double gap_mm = 5.0;     ///< from the side to the strip's near edge (negative: under the landmark)
+  double width_mm = 20.0;  ///< outward from the near edge
+  double length_mm = 0.0;  ///< along the side (0: the landmark's side length)
+  double offset_mm = 0.0;  ///< of the strip's middle along the side, from the side's middle
+  Bgr colour{150, 146, 142};
+  StripTexture texture = StripTexture::none;
+  double texture_period_px = 4.0;      ///< full period of the pattern (two cells)
+  Bgr texture_colour{30, 30, 32};      ///< the second colour of the pattern
+};
+
+/// A band of reduced light (a cable's or a bar's shadow) across a landmark, in the image: its
+/// middle line passes offset_px from the landmark's image centre at angle_deg (0 = along +x).
+struct ShadowBand {
+  int landmark = 0;          ///< index into fixed_landmarks, or kEffectorLandmark
+  double angle_deg = 0.0;
+  double offset_px = 0.0;
+  double width_px = 10.0;
+  double factor = 0.7;       ///< light inside the band (1 = no shadow)
+  double softness_px = 0.0;  ///< width of the linear ramp at each edge (0 = a hard edge)
+};
+
+/// A local multiplicative light ramp across a landmark (a lamp's fall-off): the gain goes
+/// linearly from 1 - change / 2 to 1 + change / 2 over length_px along angle_deg, through the
+/// landmark's image centre, and stays at the end values beyond.
+struct LightRamp {
+  int landmark = 0;  ///< index into fixed_landmarks, or kEffectorLandmark
+  double angle_deg = 0.0;
+  double change = 0.2;
+  double length_px = 120.0;
+};
+
+/// The landmark paper's own look: its colour times (1 + level * smooth field + grain * fine
+/// noise), both fields in [-1, 1] and fixed to the image pixels. Coverage stays exact: the
+/// modulation multiplies the colour inside, never the edge.
+struct PaperTexture {
+  double level_variation = 0.0;  ///< amplitude of the smooth field (0.05: a 5 % level variation)
+  double level_cell_px = 40.0;   ///< size of the smooth field's cells
+  double grain = 0.0;            ///< amplitude of the per-pixel grain
+};
+
 struct SceneSpec {
   CameraIntrinsics camera;
   CameraPlacement placement;
@@ -79,6 +134,19 @@ struct SceneSpec {
   Bgr platform_colour{196, 198, 200};
   Bgr crossing_cable_colour{30, 30, 32};
   DistractorSpec distractors;
+
+  // Surroundings of the landmarks (all off by default: the renders of the frame set stay as
+  // they are). Drawn behind the landmarks, so they never cover one.
+  /// Per-pulley disk diameter and colour (pulleys_mm order); unset: pulley_diameter_mm, pulley_colour.
+  std::array<std::optional<double>, 4> pulley_diameters_mm{};
+  std::array<std::optional<Bgr>, 4> pulley_colours{};
+  std::vector<SideStrip> side_strips;
+  std::vector<ShadowBand> shadow_bands;
+  std::vector<LightRamp> light_ramps;
+  PaperTexture paper;
+  /// The effector (platform and landmark) turned about its centre in its plane, degrees
+  /// (positive turns world +x toward world +y).
+  double effector_rotation_deg = 0.0;
 
   // Light and optics (applied in this order: light, blur, vignetting).
   double light_gain = 1.0;              ///< overall illumination
@@ -128,8 +196,19 @@ Result<SceneTruth> scene_truth(const SceneSpec& spec, const Eigen::Vector2d& eff
 /// or outside the image, non-finite numbers.
 Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm);
 
-/// JPEG bytes with 4:2:0 chroma subsampling (libjpeg's default) at quality 1..100.
+/// JPEG bytes with 4:2:0 chroma subsampling (libjpeg's default) at quality 1..100, through
+/// OpenCV with optimised Huffman tables.
 Result<std::vector<std::uint8_t>> encode_jpeg(const Image& image, int quality);
+
+/// How a frame is compressed: the encoder a webcam or a recording tool would use.
+struct JpegOptions {
+  enum class Encoder { turbojpeg, opencv };
+  int quality = 85;      ///< 1..100
+  int subsampling = 420;  ///< 420 or 422 (4:2:2 needs turbojpeg, or OpenCV >= 4.7)
+  Encoder encoder = Encoder::opencv;
+};
+/// JPEG bytes as the options say (turbojpeg: standard Huffman tables, as webcams send).
+Result<std::vector<std::uint8_t>> encode_jpeg(const Image& image, const JpegOptions& options);
 /// PNG bytes (lossless).
 Result<std::vector<std::uint8_t>> encode_png(const Image& image);
 
