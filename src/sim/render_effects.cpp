@@ -23,7 +23,8 @@ cv::Mat random_field(int width, int height, int cell_px, cv::RNG& rng) {
   rng.fill(grid, cv::RNG::UNIFORM, -1.0, 1.0);
   cv::Mat up;
   cv::resize(grid, up, cv::Size(gw * cell_px, gh * cell_px), 0, 0, cv::INTER_CUBIC);
-  return up(cv::Rect(cell_px, cell_px, width, height)).clone();
+  // A view, not a copy: the same values, without another 8 MB to allocate, fault in and fill.
+  return up(cv::Rect(cell_px, cell_px, width, height));
 }
 
 }  // namespace
