@@ -1,5 +1,6 @@
 // `cdpr sim render`: one synthetic camera frame (and its exact truth as a JSON line) for a given
-// effector pose and scene; `cdpr sim record-frames --out DIR`: regenerates the recorded frame
+// effector pose and scene, or a random scene of a condition (`--random-seed N --condition NAME`,
+// random_scene.hpp: pose, surroundings and JPEG options from the seed); `cdpr sim record-frames --out DIR`: regenerates the recorded frame
 // set of data/frames (images, truth.jsonl, per-category configs and intrinsics), bit for bit.
 #include <cmath>
 #include <cstdio>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "cdpr/sim/random_scene.hpp"
 #include "cdpr/sim/scene.hpp"
 #include "cdpr/sim/scene_frameset.hpp"
 
@@ -27,6 +29,8 @@ struct RenderArgs {
   double read_noise_dn = 0, defocus_px = 0, motion_blur_px = 0, tilt_x_deg = 0, tilt_y_deg = 0;
   double distance_mm = 0, offset_mm = 0, light_gain = 0;
   bool distractors = false;
+  std::uint64_t random_seed = 0;
+  std::string condition = "surroundings";
 };
 
 struct RecordArgs {
@@ -42,10 +46,10 @@ void write_file(const std::string& path, const void* data, std::size_t size) {
   if (!f.flush()) throw UsageError("cannot write " + path);
 }
 
-std::vector<std::uint8_t> encode_for(const std::string& path, const sim::Image& img, int quality) {
+std::vector<std::uint8_t> encode_for(const std::string& path, const sim::Image& img, const sim::JpegOptions& jpeg) {
   const std::string ext = std::filesystem::path(path).extension().string();
   auto bytes = (ext == ".png") ? sim::encode_png(img)
-               : (ext == ".jpg" || ext == ".jpeg") ? sim::encode_jpeg(img, quality)
+               : (ext == ".jpg" || ext == ".jpeg") ? sim::encode_jpeg(img, jpeg)
                                                    : throw UsageError("--out must end in .jpg, .jpeg or .png: " + path);
   if (!bytes) throw UsageError(bytes.error().message);
   return *bytes;
@@ -53,6 +57,25 @@ std::vector<std::uint8_t> encode_for(const std::string& path, const sim::Image& 
 
 void finite_or_throw(double v, const char* what) {
   if (!std::isfinite(v)) throw UsageError(std::string(what) + " must be a finite number");
+}
+
+// The scene to render: a frame-set category's, or a random scene of a condition.
+sim::RandomScene base_scene(const RenderArgs& a, bool random) {
+  if (random) {
+    const auto c = sim::condition_from_name(a.condition);
+    if (!c) {
+      std::string names;
+      for (auto k : sim::scene_conditions()) names.append(" ").append(sim::condition_name(k));
+      throw UsageError("--condition must be one of:" + names + " (got '" + a.condition + "')");
+    }
+    return sim::random_scene(a.random_seed, *c);
+  }
+  auto spec = sim::category_spec(a.category, a.index, a.seed);
+  if (!spec) throw UsageError(spec.error().message);
+  sim::RandomScene r;
+  r.spec = std::move(*spec);
+  r.jpeg = {sim::category_jpeg_quality(a.category), 420, sim::JpegOptions::Encoder::opencv};
+  return r;
 }
 
 }  // namespace
@@ -78,10 +101,20 @@ void add_sim_render_command(CLI::App& app, Context& ctx) {
   auto* o_off = render->add_option("--effector-plane-offset-mm", a->offset_mm, "z of the effector plane, mm");
   auto* o_gain = render->add_option("--light-gain", a->light_gain, "overall illumination (1 = normal)");
   render->add_flag("--distractors", a->distractors, "add red disks, rectangles, specks and crossing cables");
-  render->callback([a, &ctx, o_quality, o_noise, o_defocus, o_motion, o_tx, o_ty, o_dist, o_off, o_gain] {
-    auto spec = sim::category_spec(a->category, a->index, a->seed);
-    if (!spec) throw UsageError(spec.error().message);
-    const Eigen::Vector2d eff(a->effector[0], a->effector[1]);
+  auto* o_random = render->add_option("--random-seed", a->random_seed,
+                                      "render a random scene of --condition from this seed (pose, surroundings, JPEG)");
+  render->add_option("--condition", a->condition,
+                     "random scene condition: light_noise noisy_blur dim_gradient distortion tilt plane_offset "
+                     "distractors surroundings")
+      ->capture_default_str();
+  auto* o_effector = render->get_option("--effector");
+  render->callback([a, &ctx, o_quality, o_noise, o_defocus, o_motion, o_tx, o_ty, o_dist, o_off, o_gain, o_random,
+                    o_effector] {
+    const bool random = o_random->count() > 0;
+    sim::RandomScene scene = base_scene(*a, random);
+    sim::SceneSpec* spec = &scene.spec;
+    const Eigen::Vector2d eff =
+        random && o_effector->count() == 0 ? scene.effector_mm : Eigen::Vector2d(a->effector[0], a->effector[1]);
     finite_or_throw(eff.x(), "--effector");
     finite_or_throw(eff.y(), "--effector");
     auto set = [](CLI::Option* o, double v, double& field, const char* name, double lo, double hi) {
@@ -107,18 +140,24 @@ void add_sim_render_command(CLI::App& app, Context& ctx) {
       spec->distractors.specks = 12;
       spec->distractors.crossing_cables = true;
     }
-    int quality = sim::category_jpeg_quality(a->category);
     if (o_quality->count() > 0) {
       if (a->quality < 1 || a->quality > 100) throw UsageError("--quality must be 1..100");
-      quality = a->quality;
+      scene.jpeg.quality = a->quality;
     }
     auto frame = sim::render_scene(*spec, eff);
     if (!frame) throw UsageError(frame.error().message);
-    const auto bytes = encode_for(a->out, frame->image, quality);
+    const auto bytes = encode_for(a->out, frame->image, scene.jpeg);
     write_file(a->out, bytes.data(), bytes.size());
-    sim::FrameSetEntry e{a->category, a->index, std::filesystem::path(a->out).filename().string(),
-                         a->category + ".yaml", *spec, eff, quality};
+    const std::string category = random ? std::string(sim::condition_name(scene.condition)) : a->category;
+    sim::FrameSetEntry e{category, a->index, std::filesystem::path(a->out).filename().string(),
+                         random ? std::string() : a->category + ".yaml", *spec, eff, scene.jpeg.quality};
     std::cout << sim::truth_json_line(e, frame->truth) << "\n" << std::flush;
+    if (random) {
+      const bool tj = scene.jpeg.encoder == sim::JpegOptions::Encoder::turbojpeg;
+      std::cerr << "random scene: condition " << category << ", effector " << eff.x() << " " << eff.y() << " mm, JPEG "
+                << (tj ? "turbojpeg " : "opencv ") << scene.jpeg.subsampling << " q" << scene.jpeg.quality
+                << ", intrinsics " << (scene.intrinsics_known ? "known" : "unknown") << "\n";
+    }
     ctx.exit_code = 0;
   });
 

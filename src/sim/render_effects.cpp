@@ -1,6 +1,7 @@
 // The passes of the renderer that work on whole images (OpenCV): background texture, light,
 // optics and sensor. Geometry (and the ground truth) lives in scene.cpp.
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <opencv2/core.hpp>
@@ -15,13 +16,13 @@ namespace {
 
 cv::Mat as_mat(Canvas& c) { return cv::Mat(c.height, c.width, CV_32FC3, c.bgr.data()); }
 
-// A smooth random field in [-1, 1]: uniform noise on a coarse grid, interpolated up.
-cv::Mat random_field(int width, int height, int cell_px, cv::RNG& rng) {
+// A smooth random field in [-1, 1]: uniform noise on a coarse grid, interpolated up (into `up`,
+// reused when it has the size), returned as a view of it.
+cv::Mat random_field(int width, int height, int cell_px, cv::RNG& rng, cv::Mat& up) {
   const int gw = std::max(2, width / cell_px + 2);
   const int gh = std::max(2, height / cell_px + 2);
   cv::Mat grid(gh, gw, CV_32F);
   rng.fill(grid, cv::RNG::UNIFORM, -1.0, 1.0);
-  cv::Mat up;
   cv::resize(grid, up, cv::Size(gw * cell_px, gh * cell_px), 0, 0, cv::INTER_CUBIC);
   // A view, not a copy: the same values, without another 8 MB to allocate, fault in and fill.
   return up(cv::Rect(cell_px, cell_px, width, height));
@@ -29,14 +30,31 @@ cv::Mat random_field(int width, int height, int cell_px, cv::RNG& rng) {
 
 }  // namespace
 
-void paint_background(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed) {
+// Fresh memory costs a page fault per 4 KB, and on a virtual machine the faults of a 1080p
+// render's ~100 MB of planes take longer than the render's arithmetic; these are reused.
+struct EffectsScratch {
+  std::array<cv::Mat, 3> up;
+  cv::Mat partial, field, noise;
+};
+
+void EffectsScratchDeleter::operator()(EffectsScratch* s) const { delete s; }
+
+EffectsScratchPtr make_effects_scratch() { return EffectsScratchPtr(new EffectsScratch); }
+
+void paint_background(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, EffectsScratch* scratch) {
+  EffectsScratch local;
+  EffectsScratch& s = scratch != nullptr ? *scratch : local;
   cv::RNG rng(seed);
   // Blotches of a painted board, a medium mottle and a faint grain; all scale the colour. The
   // grain is kept faint because it is what JPEG pays most for (the set must stay a few MB).
-  const cv::Mat coarse = random_field(canvas.width, canvas.height, 128, rng);
-  const cv::Mat medium = random_field(canvas.width, canvas.height, 20, rng);
-  const cv::Mat fine = random_field(canvas.width, canvas.height, 5, rng);
-  cv::Mat field = 0.6 * coarse + 0.3 * medium + 0.1 * fine;
+  const cv::Mat coarse = random_field(canvas.width, canvas.height, 128, rng, s.up[0]);
+  const cv::Mat medium = random_field(canvas.width, canvas.height, 20, rng, s.up[1]);
+  const cv::Mat fine = random_field(canvas.width, canvas.height, 5, rng, s.up[2]);
+  // 0.6 coarse + 0.3 medium + 0.1 fine, evaluated as OpenCV's MatExpr does it (addWeighted of
+  // the first two, then scaleAdd of the third), into reused planes.
+  cv::addWeighted(coarse, 0.6, medium, 0.3, 0.0, s.partial);
+  cv::scaleAdd(fine, 0.1, s.partial, s.field);
+  cv::Mat& field = s.field;
   field *= spec.background_texture;
   const float b = static_cast<float>(spec.background_colour.b);
   const float g = static_cast<float>(spec.background_colour.g);
@@ -72,7 +90,7 @@ void fill_polygon(Canvas& canvas, CoverageRaster& raster, std::span<const Eigen:
   }
 }
 
-void develop(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, Image& out) {
+void develop(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, Image& out, EffectsScratch* scratch) {
   cv::Mat img = as_mat(canvas);
   const int w = canvas.width, h = canvas.height;
   const double cx = 0.5 * (w - 1), cy = 0.5 * (h - 1);
@@ -129,7 +147,9 @@ void develop(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, Image& o
   // Sensor noise: read noise plus shot noise growing with the signal.
   if (spec.read_noise_dn > 0 || spec.shot_noise_dn > 0) {
     cv::RNG rng(seed);
-    cv::Mat noise(h, w, CV_32FC3);
+    cv::Mat local;
+    cv::Mat& noise = scratch != nullptr ? scratch->noise : local;
+    noise.create(h, w, CV_32FC3);
     rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
     const float read2 = static_cast<float>(spec.read_noise_dn * spec.read_noise_dn);
     const float shot = static_cast<float>(spec.shot_noise_dn);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -26,8 +27,18 @@ struct Canvas {
   std::vector<float> bgr;
 };
 
-/// The green board behind the robot, with a seeded texture.
-void paint_background(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed);
+/// The OpenCV planes the whole-image passes work in (texture fields, noise), kept between
+/// renders by a RenderScratch; defined in render_effects.cpp.
+struct EffectsScratch;
+struct EffectsScratchDeleter {
+  void operator()(EffectsScratch* s) const;
+};
+using EffectsScratchPtr = std::unique_ptr<EffectsScratch, EffectsScratchDeleter>;
+EffectsScratchPtr make_effects_scratch();
+
+/// The green board behind the robot, with a seeded texture. `scratch` (may be null) lends the
+/// planes; the pixels are the same either way.
+void paint_background(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, EffectsScratch* scratch = nullptr);
 
 /// Composites an opaque polygon over the canvas with its exact area coverage per pixel.
 void fill_polygon(Canvas& canvas, CoverageRaster& raster, std::span<const Eigen::Vector2d> polygon_px,
@@ -99,7 +110,7 @@ class PaperShade {
 void apply_local_light(Canvas& canvas, const SceneSpec& spec, std::span<const Eigen::Vector2d> centres_px);
 
 /// Light, defocus, motion blur, vignetting, sensor noise, then 8-bit quantisation.
-void develop(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, Image& out);
+void develop(Canvas& canvas, const SceneSpec& spec, std::uint64_t seed, Image& out, EffectsScratch* scratch = nullptr);
 
 /// A small deterministic generator (SplitMix64): the same sequence on every platform.
 class SceneRng {

@@ -354,12 +354,31 @@ Result<void> draw_scene(Painter& paint, const SceneSpec& spec, const Layout& lay
 
 }  // namespace
 
+struct RenderScratch::Buffers {
+  detail::Canvas canvas;
+  detail::EffectsScratchPtr effects = detail::make_effects_scratch();
+};
+
+RenderScratch::RenderScratch() : buffers_(std::make_unique<Buffers>()) {}
+RenderScratch::~RenderScratch() = default;
+RenderScratch::RenderScratch(RenderScratch&&) noexcept = default;
+RenderScratch& RenderScratch::operator=(RenderScratch&&) noexcept = default;
+
 Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm) {
+  RenderScratch scratch;
+  return render_scene(spec, effector_mm, scratch);
+}
+
+Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm, RenderScratch& scratch) {
   auto layout = make_layout(spec, effector_mm);
   if (!layout) return std::unexpected(layout.error());
-  detail::Canvas canvas{spec.camera.width_px, spec.camera.height_px, {}};
+  RenderScratch::Buffers& mem = scratch.buffers();
+  detail::Canvas& canvas = mem.canvas;
+  canvas.width = spec.camera.width_px;
+  canvas.height = spec.camera.height_px;
+  // Every pixel is painted by the background first, so the reused planes need no clearing.
   canvas.bgr.resize(static_cast<std::size_t>(canvas.width) * canvas.height * 3);
-  detail::paint_background(canvas, spec, spec.seed * 0x100000001B3ull + 1);
+  detail::paint_background(canvas, spec, spec.seed * 0x100000001B3ull + 1, mem.effects.get());
   Painter paint{layout->camera, canvas};
   if (auto ok = draw_scene(paint, spec, *layout, effector_mm); !ok) return std::unexpected(ok.error());
   if (!spec.shadow_bands.empty() || !spec.light_ramps.empty()) {
@@ -368,7 +387,7 @@ Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d&
     detail::apply_local_light(canvas, spec, centres);
   }
   RenderedFrame frame;
-  detail::develop(canvas, spec, spec.seed * 0x9E3779B97F4A7C15ull + 7, frame.image);
+  detail::develop(canvas, spec, spec.seed * 0x9E3779B97F4A7C15ull + 7, frame.image, mem.effects.get());
   frame.truth = std::move(layout->truth);
   return frame;
 }

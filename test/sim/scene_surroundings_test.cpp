@@ -33,7 +33,8 @@ SceneSpec sharp(SceneCondition condition, std::uint64_t seed, Eigen::Vector2d& e
 }
 
 Image render(const SceneSpec& spec, const Eigen::Vector2d& eff) {
-  auto f = render_scene(spec, eff);
+  static RenderScratch scratch;  // four renders per scene: reuse their memory
+  auto f = render_scene(spec, eff, scratch);
   EXPECT_TRUE(f) << (f ? "" : f.error().message);
   return f ? f->image : Image{};
 }

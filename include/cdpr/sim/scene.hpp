@@ -1,7 +1,10 @@
 // The scene renderer: a synthetic webcam frame of the robot (green textured background, frame
 // bars, pulleys, cables, platform, red square landmarks, optional distractors) through a camera
 // model with lens distortion and tilt, with blur, vignetting, light gradient and sensor noise,
-// and the exact ground truth of every landmark (corners and centre in pixels).
+// and the exact ground truth of every landmark (corners and centre in pixels). Optional
+// surroundings change what a landmark's edges are seen against within a few pixels (per-pulley
+// disks, strips beside a side, shadow bands, light ramps, textured paper, a turned effector);
+// random_scene.hpp draws them at random.
 // Landmark edges are rendered with exact area coverage (scene_raster.hpp), so the truth holds to
 // ~1e-6 px before blur and noise. Everything random is drawn from SceneSpec::seed: the same spec
 // and pose give the same bytes. Pure computation, no I/O; any thread (one render per call).
@@ -11,6 +14,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -195,6 +199,25 @@ Result<SceneTruth> scene_truth(const SceneSpec& spec, const Eigen::Vector2d& eff
 /// Renders the frame (before compression). Errors: invalid camera, a landmark behind the camera
 /// or outside the image, non-finite numbers.
 Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm);
+
+/// The memory a render works in (about 100 MB of float planes at 1080p), kept between renders:
+/// fresh memory costs a page fault per 4 KB, which on a virtual machine is most of a render's
+/// time. Keep one per thread when rendering many frames. Move-only.
+class RenderScratch {
+ public:
+  RenderScratch();
+  ~RenderScratch();
+  RenderScratch(RenderScratch&&) noexcept;
+  RenderScratch& operator=(RenderScratch&&) noexcept;
+  struct Buffers;  ///< private to the renderer
+  Buffers& buffers() { return *buffers_; }
+
+ private:
+  std::unique_ptr<Buffers> buffers_;
+};
+
+/// render_scene() in reused memory: the same bytes, faster when called many times.
+Result<RenderedFrame> render_scene(const SceneSpec& spec, const Eigen::Vector2d& effector_mm, RenderScratch& scratch);
 
 /// JPEG bytes with 4:2:0 chroma subsampling (libjpeg's default) at quality 1..100, through
 /// OpenCV with optimised Huffman tables.

@@ -10,7 +10,9 @@
 // (exact area coverage, the same light, blur and vignetting), so scene_truth() holds for the
 // effector to ~1e-6 px. Sensor noise changes from frame to frame: a pre-drawn field of normal
 // samples, applied at a random offset each frame through a value-dependent sigma (read + shot).
-// Not rendered: distractors (their layout depends on the pose in render_scene()).
+// Not rendered: distractors (their layout depends on the pose in render_scene()), and the
+// landmarks' optional surroundings (per-pulley disks, side strips, shadow bands, light ramps,
+// paper texture, effector rotation: SceneSpec's defaults are assumed).
 //
 // Units: world mm (DESIGN.md frame), pixels in OpenCV's convention. No heap allocation per frame
 // once warmed (the first frame sizes the buffers; `jpeg`'s capacity is reused). One thread at a
