@@ -99,6 +99,8 @@ void light(SceneSpec& spec, const SceneTruth& truth, SceneRng& rng, Hardness har
       b.width_px = chance(rng, 0.6) ? rng.uniform(3.0, 10.0) : rng.uniform(20.0, 80.0);
       b.factor = rng.uniform(0.5, 0.85);
       b.softness_px = chance(rng, 0.4) ? 0.0 : rng.uniform(1.0, 10.0);
+      // Local, as the shadow of a cable or bracket near the landmark is.
+      b.length_px = rng.uniform(2.0, 5.0) * side_px;
       spec.shadow_bands.push_back(b);
     }
     if (chance(rng, 0.5)) {

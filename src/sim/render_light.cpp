@@ -19,12 +19,19 @@ void scale_pixel(Canvas& c, int x, int y, double gain) {
   p[2] *= g;
 }
 
-// Light factor at signed distance d (px) from the band's middle line. A hard edge gets the 1 px
-// ramp that a pixel's box filter gives a step, so the shadow's own edge does not alias.
-double band_light(const ShadowBand& b, double d) {
-  const double soft = std::max(b.softness_px, 1.0);
-  const double t = std::clamp((std::abs(d) - (0.5 * b.width_px - 0.5 * soft)) / soft, 0.0, 1.0);
-  return b.factor + t * (1.0 - b.factor);
+// How much of the shadow's darkening falls at distance d (px) from the middle of a span of
+// `width` px: 1 inside, 0 outside, linear across the soft edge. A hard edge gets the 1 px ramp
+// that a pixel's box filter gives a step, so the shadow's own edge does not alias.
+double inside(double d, double width, double softness) {
+  const double soft = std::max(softness, 1.0);
+  return 1.0 - std::clamp((std::abs(d) - (0.5 * width - 0.5 * soft)) / soft, 0.0, 1.0);
+}
+
+// Light factor at signed distance d (px) across the band's middle line and a along it.
+double band_light(const ShadowBand& b, double d, double a) {
+  double s = inside(d, b.width_px, b.softness_px);
+  if (b.length_px > 0) s *= inside(a, b.length_px, b.softness_px);
+  return 1.0 - s * (1.0 - b.factor);
 }
 
 void apply_band(Canvas& c, const ShadowBand& b, const Eigen::Vector2d& centre) {
@@ -43,7 +50,7 @@ void apply_band(Canvas& c, const ShadowBand& b, const Eigen::Vector2d& centre) {
       continue;
     }
     for (int x = x0; x <= x1; ++x) {
-      const double g = band_light(b, (x - centre.x()) * n.x() + dy);
+      const double g = band_light(b, (x - centre.x()) * n.x() + dy, (x - centre.x()) * n.y() - (y - centre.y()) * n.x());
       if (g != 1.0) scale_pixel(c, x, y, g);
     }
   }

@@ -123,9 +123,9 @@ Result<void> check_surroundings(const SceneSpec& spec) {
   }
   for (const auto& b : spec.shadow_bands) {
     if (!known(b.landmark)) return fail("shadow band: no such landmark");
-    if (!finite_all({b.angle_deg, b.offset_px, b.width_px, b.factor, b.softness_px}) || !(b.width_px > 0) ||
-        !(b.factor > 0) || b.softness_px < 0) {
-      return fail("shadow band: width and factor must be positive, softness not negative");
+    if (!finite_all({b.angle_deg, b.offset_px, b.width_px, b.factor, b.softness_px, b.length_px}) ||
+        !(b.width_px > 0) || !(b.factor > 0) || b.softness_px < 0 || b.length_px < 0) {
+      return fail("shadow band: width and factor must be positive, softness and length not negative");
     }
   }
   for (const auto& r : spec.light_ramps) {

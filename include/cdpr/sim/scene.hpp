@@ -88,6 +88,9 @@ struct ShadowBand {
   double width_px = 10.0;
   double factor = 0.7;       ///< light inside the band (1 = no shadow)
   double softness_px = 0.0;  ///< width of the linear ramp at each edge (0 = a hard edge)
+  /// Along the band, centred where it passes closest to the landmark's centre; its ends have the
+  /// same soft edge. 0: across the whole image.
+  double length_px = 0.0;
 };
 
 /// A local multiplicative light ramp across a landmark (a lamp's fall-off): the gain goes
