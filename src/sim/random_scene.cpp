@@ -167,7 +167,8 @@ RandomScene random_scene(std::uint64_t seed, SceneCondition condition) {
   for (int i = 0; i < 64; ++i) {
     if (auto r = attempt(rng, scene_seed, condition, false)) return std::move(*r);
   }
-  // Not met in practice (a few per cent of draws miss the image); the home pose always fits.
+  // Not met in practice (ManySeedsGiveValidScenesQuickly); at home the effector is far from
+  // every image border, so a few more draws of the camera find a scene.
   for (;;) {
     if (auto r = attempt(rng, scene_seed, condition, true)) return std::move(*r);
   }

@@ -80,6 +80,28 @@ TEST(RandomScene, EveryConditionRendersSaneDeterministicScenes) {
   }
 }
 
+TEST(RandomScene, ManySeedsGiveValidScenesQuickly) {
+  // The generator redraws a scene whose landmarks miss the image; over many seeds every scene
+  // it returns is valid, with every corner well inside and the workspace's range of poses.
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (SceneCondition c : scene_conditions()) {
+    for (std::uint64_t seed = 100; seed < 400; ++seed) {
+      const RandomScene r = random_scene(seed, c);
+      auto t = scene_truth(r.spec, r.effector_mm);
+      ASSERT_TRUE(t) << condition_name(c) << " seed " << seed << ": " << t.error().message;
+      for (const auto& l : t->landmarks) {
+        for (const auto& p : l.corners_px) ASSERT_TRUE(p.x() >= 12 && p.y() >= 12 && p.x() <= 1907 && p.y() <= 1067);
+      }
+      lo = lo.cwiseMin(r.effector_mm);
+      hi = hi.cwiseMax(r.effector_mm);
+    }
+  }
+  EXPECT_LT(lo.x(), 160.0);
+  EXPECT_GT(hi.x(), 780.0);
+  EXPECT_LT(lo.y(), 160.0);
+  EXPECT_GT(hi.y(), 740.0);
+}
+
 TEST(RandomScene, ConditionsCarryTheirTrouble) {
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
     const auto tilt = random_scene(seed, SceneCondition::tilt).spec.placement;
