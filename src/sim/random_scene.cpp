@@ -127,7 +127,8 @@ std::optional<RandomScene> attempt(SceneRng& rng, std::uint64_t seed, SceneCondi
   optics(r.spec, rng, c);
   materials(r.spec, rng);
   const bool hard = c == SceneCondition::surroundings;
-  // Platform smaller and larger than the 111 mm landmark's 157 mm diagonal.
+  // The platform's rim shows 2-40 mm beyond the landmark's sides (2-20 mm in the hardest), an
+  // edge of its own right beside the landmark's.
   r.spec.platform_size_mm = hard ? rng.uniform(115.0, 150.0) : rng.uniform(115.0, 190.0);
   r.spec.effector_rotation_deg = rng.uniform(-5.0, 5.0);
   r.effector_mm = at_home ? Eigen::Vector2d(470.0, 450.0)
@@ -152,7 +153,10 @@ const std::array<SceneCondition, 8>& scene_conditions() {
   return all;
 }
 
-std::string_view condition_name(SceneCondition c) { return kNames[static_cast<std::size_t>(c)]; }
+std::string_view condition_name(SceneCondition c) {
+  const auto i = static_cast<std::size_t>(c);
+  return i < kNames.size() ? kNames[i] : std::string_view("unknown");
+}
 
 std::optional<SceneCondition> condition_from_name(std::string_view name) {
   for (SceneCondition c : scene_conditions()) {

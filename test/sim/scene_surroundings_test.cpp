@@ -1,8 +1,9 @@
 // The landmarks' surroundings keep the truth exact: on uncompressed renders without blur and
 // noise but with small pulley disks, strips 0-3 px from the sides, texture, shadows, light
-// ramps, textured paper and a turned effector, every side's edge read back from the pixels lies
-// where the truth says. Also: the effector's turn in the truth, and the JPEG options.
+// ramps, textured paper and a turned effector (and tilt, lens distortion, dim light), every
+// side's edge read back from the pixels lies where the truth says. Also: the effector's turn in the truth, and the JPEG options.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -27,8 +28,6 @@ SceneSpec sharp(SceneCondition condition, std::uint64_t seed, Eigen::Vector2d& e
   s.read_noise_dn = 0;
   s.shot_noise_dn = 0;
   s.distractors = {};
-  // Straight image edges, so the truth's corners give each side's line.
-  s.camera.distortion = {0, 0, 0, 0, 0};
   return s;
 }
 
@@ -76,18 +75,37 @@ struct EdgeStats {
   std::vector<double> side_means;        // per side, the mean of its residuals
 };
 
-// One side from truth corner p to q, inside toward `centre`: per pixel column (or row, for a
-// steep side) over the middle 70 % of the side, the share summed across the edge gives the
-// edge's position at that column's centre exactly (a straight edge's area over a 1 px column).
-void measure_side(const ShareReader& r, const Eigen::Vector2d& p, const Eigen::Vector2d& q,
-                  const Eigen::Vector2d& centre, EdgeStats& out) {
+// The image of a landmark side: world ends a -> b (on the landmark's plane) through the camera,
+// curved by the lens distortion if there is one.
+struct Side {
+  const CameraModel& cam;
+  Eigen::Vector3d a, b;
+  Eigen::Vector2d at(double t) const { return cam.project(a + t * (b - a)); }
+  // The side's image coordinate v where its coordinate u is `c` (bisection: monotone along it).
+  double v_at(int u, double c) const {
+    double lo = 0, hi = 1;
+    const bool rising = at(1)[u] > at(0)[u];
+    for (int i = 0; i < 60; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      ((at(mid)[u] < c) == rising ? lo : hi) = mid;
+    }
+    return at(0.5 * (lo + hi))[1 - u];
+  }
+};
+
+// One side, inside toward `centre`: per pixel column (or row, for a steep side) over the middle
+// 70 % of the side, the share summed across the edge gives the edge's position at that column's
+// centre exactly for a straight edge (its area over a 1 px column); a distorted edge's
+// curvature adds well under 1e-4 px.
+void measure_side(const ShareReader& r, const Side& side, const Eigen::Vector2d& centre, EdgeStats& out) {
+  const Eigen::Vector2d p = side.at(0), q = side.at(1);
   const bool across_x = std::abs(q.x() - p.x()) >= std::abs(q.y() - p.y());  // a top/bottom side
   const int u = across_x ? 0 : 1, v = 1 - u;
   const double lo = std::min(p[u], q[u]), hi = std::max(p[u], q[u]), margin = 0.15 * (hi - lo);
   const bool inside_after = centre[v] > 0.5 * (p[v] + q[v]);  // interior at larger v
   std::vector<double> res;
   for (int c = static_cast<int>(std::ceil(lo + margin)); c <= static_cast<int>(std::floor(hi - margin)); ++c) {
-    const double truth = p[v] + (q[v] - p[v]) * (c - p[u]) / (q[u] - p[u]);
+    const double truth = side.v_at(u, c);
     const int first = static_cast<int>(std::floor(truth)) - 4, last = first + 9;
     double sum = 0;
     for (int k = first; k <= last; ++k) sum += across_x ? r.share(c, k) : r.share(k, c);
@@ -98,6 +116,22 @@ void measure_side(const ShareReader& r, const Eigen::Vector2d& p, const Eigen::V
   for (double e : res) mean += e / static_cast<double>(res.size());
   out.side_means.push_back(mean);
   out.column_residuals.insert(out.column_residuals.end(), res.begin(), res.end());
+}
+
+// The world corners of a landmark in the truth's image order (TL, TR, BR, BL), matched by
+// projection, so the sides measured are the truth's.
+std::array<Eigen::Vector3d, 4> world_corners(const CameraModel& cam, const LandmarkTruth& t, double turn_deg) {
+  const double a = deg_to_rad(turn_deg), h = 0.5 * t.size_mm;
+  const Eigen::Vector3d u(std::cos(a), std::sin(a), 0), v(-u.y(), u.x(), 0);
+  const std::array<Eigen::Vector3d, 4> w{t.center_mm - h * u - h * v, t.center_mm + h * u - h * v,
+                                         t.center_mm + h * u + h * v, t.center_mm - h * u + h * v};
+  std::array<Eigen::Vector3d, 4> out{};
+  for (int k = 0; k < 4; ++k) {
+    for (const auto& c : w) {
+      if ((cam.project(c) - t.corners_px[k]).norm() < 1e-9) out[k] = c;
+    }
+  }
+  return out;
 }
 
 double mean_of(const std::vector<double>& v) {
@@ -114,8 +148,8 @@ double rms_of(const std::vector<double>& v) {
 TEST(SceneSurroundings, EdgesReadFromThePixelsAreWhereTheTruthSays) {
   EdgeStats all;
   int sides = 0;
-  for (SceneCondition c : {SceneCondition::surroundings, SceneCondition::tilt, SceneCondition::dim_gradient,
-                           SceneCondition::plane_offset, SceneCondition::light_noise}) {
+  for (SceneCondition c : {SceneCondition::surroundings, SceneCondition::tilt, SceneCondition::distortion,
+                           SceneCondition::dim_gradient, SceneCondition::plane_offset, SceneCondition::light_noise}) {
     for (std::uint64_t seed : {11u, 12u}) {
       Eigen::Vector2d eff;
       const SceneSpec spec = sharp(c, seed, eff);
@@ -125,9 +159,12 @@ TEST(SceneSurroundings, EdgesReadFromThePixelsAreWhereTheTruthSays) {
       const ShareReader reader(spec, eff);
       auto truth = scene_truth(spec, eff);
       ASSERT_TRUE(truth);
+      auto cam = CameraModel::create(spec.camera, spec.placement);
+      ASSERT_TRUE(cam);
       EdgeStats scene;
       for (const auto& t : truth->landmarks) {
-        for (int k = 0; k < 4; ++k) measure_side(reader, t.corners_px[k], t.corners_px[(k + 1) % 4], t.center_px, scene);
+        const auto w = world_corners(*cam, t, t.name == "effector" ? spec.effector_rotation_deg : 0.0);
+        for (int k = 0; k < 4; ++k) measure_side(reader, Side{*cam, w[k], w[(k + 1) % 4]}, t.center_px, scene);
         sides += 4;
       }
       std::printf("[ measured ] %s seed %d: edge bias %+.4f px, RMS per column %.4f px, worst side %.4f px\n",
