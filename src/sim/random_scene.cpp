@@ -90,10 +90,12 @@ void optics(SceneSpec& s, SceneRng& rng, SceneCondition c) {
 
 // The robot's own materials and the board behind it.
 void materials(SceneSpec& s, SceneRng& rng) {
-  // BGR: green board, grey wall, white wall, dark cloth, plywood, blue board.
-  static constexpr std::array<Bgr, 6> boards{Bgr{68, 132, 58}, Bgr{112, 112, 110}, Bgr{178, 182, 180},
-                                             Bgr{40, 42, 44}, Bgr{80, 125, 165}, Bgr{140, 100, 55}};
-  s.background_colour = detail::vary(rng, boards[rng.next() % boards.size()], 0.15);
+  // BGR: green board, grey wall, white wall, dark cloth, blue board. Nothing reddish: a red
+  // board behind the whole robot leaves an excess-red detector nothing to find, while the
+  // reddish materials near a landmark (strips, disks) are the local trouble asked for.
+  static constexpr std::array<Bgr, 5> boards{Bgr{68, 132, 58}, Bgr{112, 112, 110}, Bgr{178, 182, 180},
+                                             Bgr{40, 42, 44}, Bgr{140, 100, 55}};
+  s.background_colour = detail::vary(rng, boards[rng.next() % boards.size()], 0.15, 0.02);
   s.background_texture = rng.uniform(0.04, 0.15);
   s.frame_colour = chance(rng, 0.7) ? detail::grey(rng, 110, 200) : detail::grey(rng, 35, 70);
   s.frame_bar_mm = rng.uniform(25.0, 45.0);

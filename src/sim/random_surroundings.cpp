@@ -16,8 +16,9 @@ Bgr vary(SceneRng& rng, const Bgr& base, double spread, double tint) {
 }
 
 Bgr grey(SceneRng& rng, double lo, double hi) {
+  // A slight tint, kept well below an excess-red detector's threshold (2 R - G - B < ~20 DN).
   const double v = rng.uniform(lo, hi);
-  return vary(rng, {v, v, v}, 0.0, 0.04);
+  return vary(rng, {v, v, v}, 0.0, 0.02);
 }
 
 Bgr reddish(SceneRng& rng) {
@@ -45,20 +46,23 @@ void pulleys(SceneSpec& spec, SceneRng& rng, Hardness hardness) {
   const double hi = hardness == Hardness::hardest ? 100.0 : 140.0;
   for (std::size_t i = 0; i < spec.pulleys_mm.size(); ++i) {
     spec.pulley_diameters_mm[i] = rng.uniform(55.0, hi);
-    spec.pulley_colours[i] = chance(rng, 0.15) ? reddish(rng) : grey(rng, 40.0, 190.0);
+    spec.pulley_colours[i] = chance(rng, 0.1) ? reddish(rng) : grey(rng, 40.0, 190.0);
   }
 }
 
 // A strip's look: a light or dark bar, a reddish part, or (textured) a high-contrast pattern.
-void strip_look(SideStrip& s, SceneRng& rng, bool textured) {
-  s.colour = chance(rng, 0.2) ? reddish(rng) : (chance(rng, 0.5) ? grey(rng, 150, 215) : grey(rng, 25, 70));
-  if (!textured) return;
+// Returns whether it is reddish.
+bool strip_look(SideStrip& s, SceneRng& rng, bool textured) {
+  const bool red = !textured && chance(rng, 0.12);
+  s.colour = red ? reddish(rng) : (chance(rng, 0.5) ? grey(rng, 150, 215) : grey(rng, 25, 70));
+  if (!textured) return red;
   static constexpr std::array<StripTexture, 3> kinds{StripTexture::checker, StripTexture::stripes_along,
                                                      StripTexture::stripes_across};
   s.texture = kinds[rng.next() % kinds.size()];
   s.texture_period_px = rng.uniform(2.0, 6.0);
   s.colour = grey(rng, 170, 225);
   s.texture_colour = grey(rng, 15, 50);
+  return false;
 }
 
 void strips(SceneSpec& spec, const SceneTruth& truth, SceneRng& rng, Hardness hardness) {
@@ -75,9 +79,11 @@ void strips(SceneSpec& spec, const SceneTruth& truth, SceneRng& rng, Hardness ha
       s.side = sides[static_cast<std::size_t>(k)];
       // The first strip of a hard scene is textured; otherwise a third are.
       const bool textured = hard ? k == 0 || chance(rng, 0.3) : chance(rng, 0.35);
-      strip_look(s, rng, textured);
-      // Texture from 0-5 px (0-2 hard) of the edge; bars 1-15 mm (1-3 hard).
-      s.gap_mm = textured ? rng.uniform(0.0, hard ? 2.0 : 5.0) * mm_per_px : rng.uniform(1.0, hard ? 3.0 : 15.0);
+      const bool red = strip_look(s, rng, textured);
+      // Texture from 0-5 px (0-2 hard) of the edge; bars 1-15 mm (1-3 hard); reddish parts
+      // 3-15 mm, so they touch the paper's excess red only in the hardest scenes.
+      s.gap_mm = textured ? rng.uniform(0.0, hard ? 2.0 : 5.0) * mm_per_px
+                          : rng.uniform(red && !hard ? 3.0 : 1.0, hard ? 3.0 : 15.0);
       s.width_mm = rng.uniform(3.0, 30.0);
       s.length_mm = rng.uniform(0.6, 1.8) * t.size_mm;
       s.offset_mm = rng.uniform(-0.3, 0.3) * t.size_mm;
