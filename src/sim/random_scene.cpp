@@ -29,7 +29,10 @@ void camera(SceneSpec& s, SceneRng& rng, SceneCondition c) {
   s.placement.target_mm = Eigen::Vector3d(470.0 + rng.uniform(-15.0, 15.0), 450.0 + rng.uniform(-15.0, 15.0), 0.0);
   s.placement.distance_mm = 1450.0 + rng.uniform(-20.0, 20.0);
   s.camera.fx_px = rng.uniform(1420.0, 1480.0);
-  s.camera.fy_px = s.camera.fx_px * rng.uniform(0.997, 1.003);
+  // Without intrinsics the detector takes the pixels as square (similarity); a webcam's fx and fy
+  // differ by a few 0.1 %, which only the conditions that give the intrinsics model.
+  const double aspect = rng.uniform(0.997, 1.003);
+  s.camera.fy_px = s.camera.fx_px * (needs_intrinsics(c) ? aspect : 1.0);
   s.camera.cx_px = 959.5 + rng.uniform(-10.0, 10.0);
   s.camera.cy_px = 539.5 + rng.uniform(-8.0, 8.0);
   if (c == SceneCondition::distortion) {

@@ -529,14 +529,14 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     double slope_sum = 0;
     // From the previous pass's line (d = 0), each profile with its own levels next to its
     // transition (see locate_edge_local), weighted by its contrast squared (inverse variance).
-    if (local_levels) {
+    auto run_local = [&](double shift) {
       // The levels must lie where the side's blur has ended (inside it the position is barely
       // determined, and the plateau test drops the profile): kLevelSigmas blur sigmas out, the
       // blur measured from the profiles themselves. On a coarse grid (4:2:0 chroma: a sample
       // every 2 px) a step spreads over two samples whatever the image's blur: two samples out.
       const double sigma = side_blur_sigma(s, np, Kmax, h);
       const double r = std::clamp(std::max(kLevelSigmas * sigma, 2 * h), half_window, kMaxLevelPx);
-      locate_side_local(s, np, Kmax, h, r, half_window, min_contrast, max_shift, n, slope_sum);
+      locate_side_local(s, np, Kmax, h, r, half_window, min_contrast, shift, n, slope_sum);
       for (std::size_t i = 0; i < n; ++i) {
         const std::size_t j = static_cast<std::size_t>(s.prof_k2[i]);
         Point2 p{s.prof_bx[j] + dir_x * s.prof_d[j], s.prof_by[j] + dir_y * s.prof_d[j]};
@@ -547,7 +547,8 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       // The side's contrast where it was measured (a trend along the side mixes surroundings:
       // luma steps down onto a dark pulley and up onto a bright frame along one side).
       out.contrast[k] = n > 0 ? median_inplace(s.tmp, n) : 0.0;
-    }
+    };
+    if (local_levels) run_local(max_shift);
     for (std::size_t j = 0; j < np && !local_levels; ++j) {
       const double* e = s.prof.data() + j * static_cast<std::size_t>(Kmax);
       double d_edge = 0, slope;
@@ -566,6 +567,11 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       s.bw[n] = 1.0;
       s.pts[n++] = p;
     }
+    // The coarse pass's levels come from a trend along the side, taken far out (the corners may
+    // be a few px off): where a texture or a bar runs along the whole side right beyond the edge
+    // no profile agrees with the trend. Then this side too is located with local levels, letting
+    // the edge lie as far from the coarse line as the profiles allow.
+    if (!local_levels && n < static_cast<std::size_t>(kMinInliers)) run_local(R - kMaxLevelPx - 1.6);
     out.samples += static_cast<int>(np);
     out.sharpness[k] = n > 0 ? slope_sum / static_cast<double>(n) : 0.0;
     double sigma = 0;
