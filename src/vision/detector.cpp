@@ -234,6 +234,7 @@ struct LandmarkDetector::Impl {
     const CellRect all{0, 0, width / kCellPx, height / kCellPx};
     const double min_cells = 0.5 * (cfg.min_landmark_px / kCellPx) * (cfg.min_landmark_px / kCellPx);
     cands.clear();
+    retries = 0;
     if (!build(all) || !blobs.label(static_cast<int>(min_cells), kGapCells, blob_list)) {
       set_error("the frame is too noisy to label (too many red regions)");
       return false;
@@ -241,13 +242,7 @@ struct LandmarkDetector::Impl {
     unmeasured = 0;
     for (const Blob& b : blob_list) {
       if (b.side_px < 0.7 * cfg.min_landmark_px || b.side_px > 1.3 * cfg.max_landmark_px) continue;
-      if (b.fill < 0.75 || b.fill > 1.3 || b.side_ratio > 1.6) continue;  // disks, bars, clutter
-      SquareFit f;
-      if (!refine(sig, luma, b.corners_px, f)) {
-        note_unmeasured(b, f);
-        continue;
-      }
-      if (accept(f) && cands.size() < 64) cands.push_back(f);
+      if (!square_blob(b) || !refine_candidate(sig, luma, b)) retry_redder(sig, luma, b, build);
     }
     classify(cands, cfg, assign);
     const std::size_t nf = cfg.fixed_landmarks.size();
@@ -282,6 +277,58 @@ struct LandmarkDetector::Impl {
     }
     return true;
   }
+
+  static bool square_blob(const Blob& b) { return b.fill >= 0.75 && b.fill <= 1.3 && b.side_ratio <= 1.6; }
+
+  // Refines a square blob into a candidate; false (and the reason noted) if it cannot be measured.
+  template <class Signal, class Luma>
+  bool refine_candidate(const Signal& sig, const Luma& luma, const Blob& b) {
+    SquareFit f;
+    if (!refine(sig, luma, b.corners_px, f)) {
+      note_unmeasured(b, f);
+      return false;
+    }
+    if (accept(f) && cands.size() < 64) cands.push_back(f);
+    return true;
+  }
+
+  // Reddish surroundings (wood, orange, pink: excess red 40-90 against the paper's ~110) next to a
+  // landmark join its blob at the configured threshold, and the joined shape is no square or
+  // cannot be refined. Such a blob is split again at 75 % of its own reddest excess red (its 90th
+  // percentile, sampled on a 16 x 16 grid over its box), which keeps the paper and drops what is
+  // merely reddish; every square found there is refined as usual.
+  template <class Signal, class Luma, class Build>
+  void retry_redder(const Signal& sig, const Luma& luma, const Blob& b, Build build) {
+    // Long bars and sparse clutter hold no landmark-sized square; the count bounds the work.
+    if (retries >= kMaxRetries || b.side_ratio > 3.0 || b.fill < 0.3) return;
+    ++retries;
+    std::array<double, 256> v;
+    std::size_t m = 0;
+    const double x0 = b.x0 * kCellPx, y0 = b.y0 * kCellPx, x1 = (b.x1 + 1) * kCellPx - 1, y1 = (b.y1 + 1) * kCellPx - 1;
+    for (int j = 0; j < 16; ++j) {
+      for (int i = 0; i < 16; ++i) {
+        double e;
+        if (sig.sample(x0 + (x1 - x0) * (i + 0.5) / 16, y0 + (y1 - y0) * (j + 0.5) / 16, e)) v[m++] = e;
+      }
+    }
+    if (m < 16) return;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m * 9 / 10), v.begin() + static_cast<std::ptrdiff_t>(m));
+    const int t = static_cast<int>(0.75 * v[m * 9 / 10]);
+    if (t <= cfg.excess_red_threshold + 5) return;  // nothing redder to split off
+    const CellRect r{b.x0, b.y0, b.x1 - b.x0 + 1, b.y1 - b.y0 + 1};
+    const double min_cells = 0.5 * (cfg.min_landmark_px / kCellPx) * (cfg.min_landmark_px / kCellPx);
+    blobs.set_threshold(t);
+    const bool ok = build(r) && blobs.label(static_cast<int>(min_cells), kGapCells, retry_list);
+    blobs.set_threshold(cfg.excess_red_threshold);
+    if (!ok) return;
+    for (const Blob& rb : retry_list) {
+      if (rb.side_px < 0.7 * cfg.min_landmark_px || rb.side_px > 1.3 * cfg.max_landmark_px || !square_blob(rb)) continue;
+      refine_candidate(sig, luma, rb);
+    }
+  }
+  static constexpr int kMaxRetries = 32;
+  int retries = 0;
+  std::vector<Blob> retry_list;
 
   // Red squares whose sides could not be measured (kept for the error message: the landmark a
   // user misses is most likely one of them, and the reason says what to look at).
@@ -531,6 +578,7 @@ Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::
   impl->result.error.reserve(512);
   impl->cands.reserve(64);
   impl->blob_list.reserve(1024);
+  impl->retry_list.reserve(64);
   impl->assign.fixed.reserve(nf);
   impl->track_quad.resize(nf + 1);
   impl->track_velocity.resize(nf + 1);

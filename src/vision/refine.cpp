@@ -31,6 +31,8 @@ constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
 // Ratio of chroma's to luma's edge slope from which chroma counts as full resolution (ramp).
 constexpr double kSharpCoarse = 0.92, kSharpFull = 0.97;
 constexpr int kMinInliers = 8;
+// Edge points spread wider than this (robust sigma, px) about a side's line may be two edges.
+constexpr double kSplitSigmaPx = 0.3;
 // The fine pass locates each profile's edge with its own levels next to the transition.
 constexpr bool kLocalLevels = true;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
@@ -93,17 +95,44 @@ bool fit_tls(const std::vector<Point2>& pts, const std::vector<double>& w, std::
 
 // Robust line (Tukey biweight, IRLS). Returns the robust sigma and inlier count.
 // Each point's base weight is s.bw[i] (its inverse variance, relative), times its Tukey weight.
+// A side whose edge points split into two lines (the landmark's edge and another one nearby that
+// some profiles took for it) gives a spread Tukey's scale takes in whole: the line lands between
+// them. Then the densest kModeWindowPx band of residuals is taken as the side's edge, and the fit
+// restarts from its points only. Returns false when there is no such band (a plain noisy side).
+bool restart_on_mode(RefineScratch& s, std::size_t n, Line& l) {
+  constexpr double kModeWindowPx = 0.4;
+  for (std::size_t i = 0; i < n; ++i) s.tmp[i] = s.res[i];
+  std::sort(s.tmp.begin(), s.tmp.begin() + static_cast<std::ptrdiff_t>(n));
+  std::size_t best = 0, best_lo = 0;
+  for (std::size_t lo = 0, hi = 0; lo < n; ++lo) {
+    while (hi < n && s.tmp[hi] - s.tmp[lo] <= kModeWindowPx) ++hi;
+    if (hi - lo > best) best = hi - lo, best_lo = lo;
+  }
+  const double centre = 0.5 * (s.tmp[best_lo] + s.tmp[best_lo + best - 1]);
+  if (best < static_cast<std::size_t>(kMinInliers) || 2 * best < n || std::abs(centre) < 0.25) return false;
+  for (std::size_t i = 0; i < n; ++i) s.w[i] = std::abs(s.res[i] - centre) <= kModeWindowPx ? s.bw[i] : 0.0;
+  return fit_tls(s.pts, s.w, n, l);
+}
+
 bool fit_line_robust(RefineScratch& s, std::size_t n, Line& l, double& sigma, int& inliers) {
   if (n < static_cast<std::size_t>(kMinInliers)) return false;
   std::copy(s.bw.begin(), s.bw.begin() + static_cast<std::ptrdiff_t>(n), s.w.begin());
   if (!fit_tls(s.pts, s.w, n, l)) return false;
   sigma = 0;
+  bool restarted = false;
   for (int it = 0; it < 8; ++it) {
     for (std::size_t i = 0; i < n; ++i) {
       s.res[i] = l.nx * s.pts[i].x + l.ny * s.pts[i].y - l.c;
       s.tmp[i] = std::abs(s.res[i]);
     }
     sigma = std::max(1.4826 * median_inplace(s.tmp, n), 0.01);
+    if (!restarted && sigma > kSplitSigmaPx) {
+      restarted = true;
+      if (restart_on_mode(s, n, l)) {
+        it = -1;  // IRLS afresh from the dominant edge's line
+        continue;
+      }
+    }
     const double c = 4.685 * sigma;
     inliers = 0;
     for (std::size_t i = 0; i < n; ++i) {

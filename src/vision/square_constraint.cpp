@@ -8,23 +8,33 @@ namespace cdpr::vision::detail {
 
 void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const CameraIntrinsics* cam) {
   constexpr double kHalfPi = 1.5707963267948966;
+  constexpr double kMaxSideAngleRad = 0.01;
   auto to_q = [&](Point2 p) { return Point2{pp.x + sx * (p.x - pp.x), pp.y + sy * (p.y - pp.y)}; };
   // Corners in square-pixel space; side k runs from corner k to corner k + 1.
   std::array<Point2, 4> cq;
   for (std::size_t k = 0; k < 4; ++k) cq[k] = to_q(fit.corners_ideal[k]);
-  std::array<double, 4> w{};
+  std::array<double, 4> w{}, d{};
   double phi0 = 0, sw = 0, dsum = 0;
   for (std::size_t k = 0; k < 4; ++k) {
-    // Equal weights: the lines' sigmas from their residual spread miss JPEG's correlated errors
-    // (weighting by them was measured worse on data/frames); equal weights also keep the centre
-    // exactly where the four lines put it.
-    w[k] = 1;
     // Outward normal of side k from its corners (TL, TR, BR, BL on screen: outward = (dy, -dx)).
     const Point2 a = cq[k], b = cq[(k + 1) % 4];
     const double phi = std::atan2(-(b.x - a.x), b.y - a.y) - static_cast<double>(k) * kHalfPi;
     if (k == 0) phi0 = phi;
-    const double d = std::remainder(phi - phi0, 2 * kHalfPi * 2);
-    dsum += w[k] * d;
+    d[k] = std::remainder(phi - phi0, 2 * kHalfPi * 2);
+  }
+  // Equal weights: the lines' sigmas from their residual spread miss JPEG's correlated errors
+  // (weighting by them was measured worse on data/frames); equal weights also keep the centre
+  // exactly where the four lines put it. But a side whose angle is off the others' by more than
+  // kMaxSideAngleRad (1 px over a 100 px side) was not measured right (another edge, clutter it
+  // took for the edge): it gets no weight, when it is the only one.
+  std::array<double, 4> sorted = d;
+  std::sort(sorted.begin(), sorted.end());
+  const double med = 0.5 * (sorted[1] + sorted[2]);
+  int off_sides = 0;
+  for (std::size_t k = 0; k < 4; ++k) off_sides += std::abs(d[k] - med) > kMaxSideAngleRad ? 1 : 0;
+  for (std::size_t k = 0; k < 4; ++k) {
+    w[k] = off_sides == 1 && std::abs(d[k] - med) > kMaxSideAngleRad ? 0.0 : 1.0;
+    dsum += w[k] * d[k];
     sw += w[k];
   }
   const double theta = phi0 + dsum / sw;  // outward normal angle of the top side
