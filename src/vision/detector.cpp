@@ -23,6 +23,9 @@ namespace {
 
 constexpr int kMaxFixedLandmarks = 16;
 constexpr int kGapCells = 2;  // bridges dark cables up to ~8 px wide
+// Largest RMS of the fixed landmarks' corners about their plane map (their configured layout);
+// a good detection is at 0.02-0.2 px.
+constexpr double kMaxLayoutRmsPx = 1.0;
 
 enum class Mode { Scale, Similarity, Homography, Pose };
 
@@ -484,6 +487,18 @@ struct LandmarkDetector::Impl {
     }
     if (!ok) {
       set_error("the plane fit failed (degenerate landmark layout)");
+      tracking_valid = false;
+      return;
+    }
+    // The fixed landmarks' corners must fit their configured layout to a fraction of a pixel; a
+    // landmark merged with something red beside it, or moved on the frame, does not: then no
+    // position is better than a wrong one.
+    if (map.rms_px > kMaxLayoutRmsPx) {
+      std::snprintf(msg, sizeof msg,
+                    "the fixed landmarks do not fit their configured layout (corner RMS %.2f px, at most %.2f): one is "
+                    "mis-measured or has moved", map.rms_px, kMaxLayoutRmsPx);
+      result.error.assign(msg);
+      result.ok = false;
       tracking_valid = false;
       return;
     }

@@ -293,7 +293,10 @@ bool area_fixed_point(const LocalProfile& p, const double* P, double in, double 
 // Is the transition at d clean? Point-symmetric about d within the levels' span (a cable, a speck
 // or a texture inside it breaks that), and level for another px beyond each level (else
 // something else starts right after the transition and its blur enters the levels).
-bool clean_transition(const LocalProfile& p, double d, double in, double out, double span, double& slope) {
+// `level_noise`: the 1-sigma of one level reading on this side (signal units); the tolerances
+// grow with it, so a noisy or heavily compressed signal is not taken for clutter.
+bool clean_transition(const LocalProfile& p, double d, double in, double out, double span, double level_noise,
+                      double& slope) {
   if (!p.covers(d - span - 1.0, d + span + 1.0)) return false;
   const double inv = 1.0 / (in - out);
   slope = ((p.value(d - 1) - out) - (p.value(d + 1) - out)) * inv / 2;
@@ -301,7 +304,8 @@ bool clean_transition(const LocalProfile& p, double d, double in, double out, do
   double asym = 0;
   int n = 0;
   for (double x = step; x <= span; x += step, ++n) asym += std::abs((p.value(d + x) + p.value(d - x) - 2 * out) * inv - 1);
-  if (!(n > 0 && asym / n < kMaxAsymmetry)) return false;
+  const double noise_q = level_noise / std::abs(in - out);
+  if (!(n > 0 && asym / n < std::max(kMaxAsymmetry, 2 * noise_q))) return false;
   double q_out = 0, q_in = 0;
   for (int i = 0; i < 3; ++i) {  // mean q over the px past each level
     const double x = span + 1.0 / 6 + i / 3.0;
@@ -310,7 +314,7 @@ bool clean_transition(const LocalProfile& p, double d, double in, double out, do
   }
   // JPEG's 4:2:0 chroma rings by 10-20 % of a weak step for several samples (its 16 px blocks
   // quantise a dim red coarsely): on a coarse grid the plateau may only be roughly level.
-  const double tol = p.h > 1.5 ? kMaxPlateauCoarse : kMaxPlateau;
+  const double tol = std::max(p.h > 1.5 ? kMaxPlateauCoarse : kMaxPlateau, 3 * noise_q);
   return std::abs(q_out) < tol && std::abs(q_in - 1) < tol;
 }
 
@@ -425,13 +429,20 @@ void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, d
     }
     if (!any) break;
   }
+  // The noise of one level reading: the spread of the profiles' inside levels about their
+  // medians (the red paper is the reference: outside, a texture would count as noise).
+  std::size_t m = 0;
+  for (std::size_t j = 0; j < np; ++j) {
+    if (s.prof_ok[j]) s.res[m++] = std::abs(s.prof_in[j] - s.lev_in[j]);
+  }
+  const double level_noise = m > 0 ? 1.4826 * median_inplace(s.res, m) : 0.0;
   n = 0;
   slope_sum = 0;
   for (std::size_t j = 0; j < np; ++j) {
     double slope;
     // Still moving after three rounds: its levels lie on a slope (a blur wider than r, clutter).
     if (!s.prof_ok[j] || s.prof_move[j] > kRereadPx) continue;
-    if (!clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, slope)) continue;
+    if (!clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, level_noise, slope)) continue;
     const double c = s.lev_in[j] - s.lev_out[j];
     slope_sum += slope;
     s.bw[n] = c * c;
