@@ -22,7 +22,7 @@ void BlobFinder::set_threshold(int t) {
   bgr_threshold_x1000_ = 1000 * t;
 }
 
-bool BlobFinder::build_from_cr(const PlaneView& cr, int full_width, int full_height, CellRect r) {
+bool BlobFinder::build_from_cr(const PlaneView& cr, const PlaneView& cb, int full_width, int full_height, CellRect r) {
   rect_ = r;
   if (r.w <= 0 || r.h <= 0) return false;
   mask_.resize(static_cast<std::size_t>(r.w) * static_cast<std::size_t>(r.h));
@@ -33,18 +33,21 @@ bool BlobFinder::build_from_cr(const PlaneView& cr, int full_width, int full_hei
     const Point2 c = cell_center_px(r.x, r.y + j);
     const int yc = std::clamp(static_cast<int>((c.y + 0.5) * ry), 0, cr.height - 1);
     const std::uint8_t* src = cr.row(yc);
+    const std::uint8_t* src_b = cb.row(yc);
     std::uint8_t* dst = mask_.data() + static_cast<std::ptrdiff_t>(j) * r.w;
     const double step = kCellPx * rx;
     const double x_first = (c.x + 0.5) * rx;
     if (step == 2.0) {  // 4:2:0 and 4:2:2: every second chroma sample
-      const std::uint8_t* s = src + std::clamp(static_cast<int>(x_first), 0, cr.width - 1);
+      const int x0 = std::clamp(static_cast<int>(x_first), 0, cr.width - 1);
+      const std::uint8_t* s = src + x0;
+      const std::uint8_t* sb = src_b + x0;
       const int n = std::min(r.w, (cr.width - 1 - static_cast<int>(x_first)) / 2 + 1);
-      for (int i = 0; i < n; ++i) dst[i] = s[2 * i] >= t ? 1 : 0;
+      for (int i = 0; i < n; ++i) dst[i] = s[2 * i] >= t && red_hue(s[2 * i] - 128, sb[2 * i] - 128) ? 1 : 0;
       for (int i = std::max(n, 0); i < r.w; ++i) dst[i] = 0;
     } else {
       for (int i = 0; i < r.w; ++i) {
         const int xc = static_cast<int>(x_first + i * step);
-        dst[i] = (xc < cr.width && src[xc] >= t) ? 1 : 0;
+        dst[i] = (xc < cr.width && src[xc] >= t && red_hue(src[xc] - 128, src_b[xc] - 128)) ? 1 : 0;
       }
     }
   }
@@ -65,11 +68,18 @@ bool BlobFinder::build_from_bgr(const BgrView& bgr, CellRect r) {
       const std::uint8_t* p = row + 3 * x;
       // 1000 E = 701 R - 587 G - 114 B, exact in integers.
       const int e = 701 * p[2] - 587 * p[1] - 114 * p[0];
-      dst[i] = e >= bgr_threshold_x1000_ ? 1 : 0;
+      // 1000 (Cr - 128) and 1000 (Cb - 128), BT.601 full range.
+      const int crv = 500 * p[2] - 419 * p[1] - 81 * p[0], cbv = -169 * p[2] - 331 * p[1] + 500 * p[0];
+      dst[i] = e >= bgr_threshold_x1000_ && red_hue(crv, cbv) ? 1 : 0;
     }
   }
   return true;
 }
+
+// Red, not orange: red paper's chroma points along +Cr (Cr - 128 about 3x 128 - Cb), orange, wood
+// and tan about as much along -Cb as along +Cr. Both scale with the light, so the ratio holds in
+// dim light, where an orange beside a landmark has as much excess red as the paper.
+bool BlobFinder::red_hue(int cr, int cb) { return 2 * cr >= -3 * cb; }
 
 int BlobFinder::find(int i) {
   while (runs_[static_cast<std::size_t>(i)].parent != i) {

@@ -35,7 +35,9 @@ class BlobFinder {
   void set_threshold(int excess_red_threshold);
 
   /// Samples region `r` (cells) of the frame into the mask. Returns false if r is empty.
-  bool build_from_cr(const PlaneView& cr, int full_width, int full_height, CellRect r);
+  /// A cell is red when its excess red reaches the threshold and its hue is red, not orange
+  /// (Cr - 128 at least 1.5 (128 - Cb)).
+  bool build_from_cr(const PlaneView& cr, const PlaneView& cb, int full_width, int full_height, CellRect r);
   bool build_from_bgr(const BgrView& bgr, CellRect r);
   /// Labels the mask, bridging dark gaps of up to `gap` cells along rows and columns (a cable
   /// crossing a landmark must not split it); keeps blobs of at least min_cells. False if the
@@ -50,6 +52,7 @@ class BlobFinder {
     int v, x, y;
   };
   int find(int i);
+  static bool red_hue(int cr, int cb);
 
   int cr_threshold_ = 156;
   int bgr_threshold_x1000_ = 38000;

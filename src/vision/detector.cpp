@@ -651,7 +651,7 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
   const CrSignal cr{f.cr, static_cast<double>(f.cr.width) / f.y.width, static_cast<double>(f.cr.height) / f.y.height,
                    f.y.width, f.y.height};
   const LumaSignal luma{f.y};
-  d.run(cr, luma, f.y.width, f.y.height, [&](CellRect r) { return d.blobs.build_from_cr(f.cr, f.y.width, f.y.height, r); });
+  d.run(cr, luma, f.y.width, f.y.height, [&](CellRect r) { return d.blobs.build_from_cr(f.cr, f.cb, f.y.width, f.y.height, r); });
   return d.result;
 }
 

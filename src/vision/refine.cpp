@@ -31,6 +31,7 @@ constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
 // Ratio of chroma's to luma's edge slope from which chroma counts as full resolution (ramp).
 constexpr double kSharpCoarse = 0.92, kSharpFull = 0.97;
 constexpr int kMinInliers = 8;
+constexpr double kErrorCorrelationPx = 8.0;  // a JPEG block
 // Edge points spread wider than this (robust sigma, px) about a side's line may be two edges.
 constexpr double kSplitSigmaPx = 0.3;
 // The fine pass locates each profile's edge with its own levels next to the transition.
@@ -639,7 +640,10 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       if (s.w[i] > 0) r2 += s.res[i] * s.res[i];
     }
     out.side_rms_px[k] = std::sqrt(r2 / inl);
-    out.line_sigma_px[k] = sigma / std::sqrt(static_cast<double>(inl));
+    // Edge errors are correlated over a JPEG block (and a blur's width): the line has about one
+    // independent sample per kErrorCorrelationPx of side, not one per profile.
+    const double independent = std::min(static_cast<double>(inl), L / kErrorCorrelationPx);
+    out.line_sigma_px[k] = sigma / std::sqrt(std::max(independent, 1.0));
     sigma_sum += sigma;
   }
   out.edge_sigma_px = sigma_sum / 4;

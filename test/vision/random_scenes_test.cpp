@@ -199,18 +199,18 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
               pooled.false_landmarks, rms(pooled.corner_own), rms(pooled.corner_q85), rms(pooled.corner_raw),
               quantile(pooled.err_mm, 0.5), quantile(pooled.err_mm, 0.95), quantile(pooled.err_mm, 1.0),
               quantile(pooled.z, 0.99));
-  // The rest of the targets are not met yet on these scenes; these pins (the values last
-  // measured, with a margin) keep what has been reached from slipping back. Targets: every
-  // landmark found and no false one; corner RMS <= 0.12 px at q85 and <= 0.05 px uncompressed;
+  // No false landmark; the rest of the targets are not met yet on these scenes, and these pins
+  // (the values last measured, with a margin) keep what has been reached from slipping back.
+  // Targets: every landmark found; corner RMS <= 0.12 px at q85 and <= 0.05 px uncompressed;
   // |error| / sigma <= 3 in 99 % of frames; light noise p95 <= 0.2 mm and max <= 0.3 mm, others
   // max <= 0.4 mm.
   if (n >= 20) {
-    EXPECT_GE(pooled.found, static_cast<int>(0.87 * pooled.frames));  // 270 of 304
-    EXPECT_LE(pooled.false_landmarks, 4);                              // 3 of 304
-    EXPECT_LE(rms(pooled.corner_raw), 0.12);                           // 0.105 px
-    EXPECT_LE(rms(pooled.corner_q85), 0.22);                           // 0.204 px
-    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.095);                    // 0.084 mm
-    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.42);                    // 0.381 mm
+    EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
+    EXPECT_GE(pooled.found, static_cast<int>(0.9 * pooled.frames));   // 280 of 304
+    EXPECT_LE(rms(pooled.corner_raw), 0.12);                           // 0.103 px
+    EXPECT_LE(rms(pooled.corner_q85), 0.23);                           // 0.210 px
+    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.095);                    // 0.086 mm
+    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.42);                    // 0.390 mm
   }
 }
 
