@@ -42,7 +42,7 @@ bool BlobFinder::build_from_cr(const PlaneView& cr, const PlaneView& cb, int ful
       const std::uint8_t* s = src + x0;
       const std::uint8_t* sb = src_b + x0;
       const int n = std::min(r.w, (cr.width - 1 - static_cast<int>(x_first)) / 2 + 1);
-      for (int i = 0; i < n; ++i) dst[i] = s[2 * i] >= t && red_hue(s[2 * i] - 128, sb[2 * i] - 128) ? 1 : 0;
+      for (int i = 0; i < n; ++i) dst[i] = static_cast<std::uint8_t>((s[2 * i] >= t) & red_hue(s[2 * i] - 128, sb[2 * i] - 128));
       for (int i = std::max(n, 0); i < r.w; ++i) dst[i] = 0;
     } else {
       for (int i = 0; i < r.w; ++i) {

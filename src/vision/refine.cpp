@@ -284,7 +284,7 @@ bool area_fixed_point(const LocalProfile& p, const double* P, double in, double 
   for (int it = 0; it < 8; ++it) {
     if (!(d - w > p.lo_end() && d + w < p.hi_end())) return false;
     const double next = (d - w) + I.q_area(d - w, d + w, out, inv_c);
-    const bool done = std::abs(next - d) < 1e-3;
+    const bool done = std::abs(next - d) < 2e-3;  // the next step would move it < 5e-4 px
     d = next;
     if (done) return true;
   }
@@ -320,22 +320,25 @@ bool clean_transition(const LocalProfile& p, double d, double in, double out, do
 }
 
 double median_of(const double* v, const unsigned char* ok, std::size_t lo, std::size_t hi, double* tmp) {
+  // At most 2 kLevelNeighbours + 1 values: insertion sort beats nth_element's set-up here.
   std::size_t m = 0;
   for (std::size_t i = lo; i < hi; ++i) {
-    if (ok[i]) tmp[m++] = v[i];
+    if (!ok[i]) continue;
+    const double x = v[i];
+    std::size_t k = m++;
+    for (; k > 0 && tmp[k - 1] > x; --k) tmp[k] = tmp[k - 1];
+    tmp[k] = x;
   }
-  if (m == 0) return 0;
-  std::nth_element(tmp, tmp + m / 2, tmp + m);
-  return tmp[m / 2];
+  return m == 0 ? 0.0 : tmp[m / 2];
 }
 
 // The blur of a side, px: per profile the spread (square root of the second moment) of the
 // main lobe of its differences (the samples around the steepest step, while they keep its sign
-// and 10 % of its size), which needs no levels; the median over every 2nd profile of the side.
+// and 10 % of its size), which needs no levels; the median over every 3rd profile of the side.
 // For a Gaussian blur of sigma s it is sqrt(s^2 + 1/12 + 1/12) (pixels and differences).
 double side_blur_sigma(RefineScratch& s, std::size_t np, int stride, double h) {
   std::size_t m = 0;
-  for (std::size_t j = 0; j < np; j += 2) {
+  for (std::size_t j = 0; j < np; j += 3) {
     const double* e = s.prof.data() + j * static_cast<std::size_t>(stride);
     const int K = s.prof_k[j];
     int imax = 0;
@@ -432,11 +435,13 @@ void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, d
   }
   // The noise of one level reading: the spread of the profiles' inside levels about their
   // medians (the red paper is the reference: outside, a texture would count as noise).
+  // (The mean absolute deviation times sqrt(pi / 2): a median would cost a selection per side.)
   std::size_t m = 0;
+  double dev = 0;
   for (std::size_t j = 0; j < np; ++j) {
-    if (s.prof_ok[j]) s.res[m++] = std::abs(s.prof_in[j] - s.lev_in[j]);
+    if (s.prof_ok[j]) dev += std::abs(s.prof_in[j] - s.lev_in[j]), ++m;
   }
-  const double level_noise = m > 0 ? 1.4826 * median_inplace(s.res, m) : 0.0;
+  const double level_noise = m > 0 ? 1.2533 * dev / static_cast<double>(m) : 0.0;
   n = 0;
   slope_sum = 0;
   for (std::size_t j = 0; j < np; ++j) {
@@ -578,16 +583,17 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       const double sigma = side_blur_sigma(s, np, Kmax, h);
       const double r = std::clamp(std::max(kLevelSigmas * sigma, 2 * h), half_window, kMaxLevelPx);
       locate_side_local(s, np, Kmax, h, r, half_window, min_contrast, shift, n, slope_sum);
+      double contrast_sum = 0;
       for (std::size_t i = 0; i < n; ++i) {
         const std::size_t j = static_cast<std::size_t>(s.prof_k2[i]);
         Point2 p{s.prof_bx[j] + dir_x * s.prof_d[j], s.prof_by[j] + dir_y * s.prof_d[j]};
         if (cam) p = cam->undistort(p);
         s.pts[i] = p;
-        s.tmp[i] = std::abs(s.lev_in[j] - s.lev_out[j]);
+        contrast_sum += std::abs(s.lev_in[j] - s.lev_out[j]);
       }
       // The side's contrast where it was measured (a trend along the side mixes surroundings:
       // luma steps down onto a dark pulley and up onto a bright frame along one side).
-      out.contrast[k] = n > 0 ? median_inplace(s.tmp, n) : 0.0;
+      out.contrast[k] = n > 0 ? contrast_sum / static_cast<double>(n) : 0.0;
     };
     if (local_levels) run_local(max_shift);
     for (std::size_t j = 0; j < np && !local_levels; ++j) {

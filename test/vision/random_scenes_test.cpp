@@ -119,8 +119,8 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   const int n = frames_per_condition();
   sim::RenderScratch scratch;
   ConditionStats pooled;
-  std::printf("| condition | frames | all found | false | corner RMS px own JPEG / q85 / raw | effector mm median / p95 / max | |err|/sigma p99 |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf("| condition | frames | all found | false | corner RMS px own JPEG / q85 / raw | (median frame, q85) | effector mm median / p95 / max | |err|/sigma p99 |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const SceneCondition c : sim::scene_conditions()) {
     ConditionStats st;
     for (int i = 0; i < n; ++i) {
@@ -152,6 +152,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       }
       ++st.frames;
       st.false_landmarks += own.false_landmarks;
+      if (own.all_found && own.corner_rms_px > 0.3) std::printf("  inaccurate: %s: corner RMS %.2f px\n", what.c_str(), own.corner_rms_px);
       if (!own.all_found) std::printf("  missed: %s: %s\n", what.c_str(), r_own.ok ? "a landmark far from its truth" : r_own.error.c_str());
       if (own.all_found) {
         ++st.found;
@@ -177,9 +178,9 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       }
     }
     const double med = quantile(st.err_mm, 0.5), p95 = quantile(st.err_mm, 0.95), mx = quantile(st.err_mm, 1.0);
-    std::printf("| %s | %d | %d | %d | %.3f / %.3f / %.3f | %.3f / %.3f / %.3f | %.2f |\n",
+    std::printf("| %s | %d | %d | %d | %.3f / %.3f / %.3f | %.3f | %.3f / %.3f / %.3f | %.2f |\n",
                 std::string(sim::condition_name(c)).c_str(), st.frames, st.found, st.false_landmarks, rms(st.corner_own),
-                rms(st.corner_q85), rms(st.corner_raw), med, p95, mx, quantile(st.z, 0.99));
+                rms(st.corner_q85), rms(st.corner_raw), quantile(st.corner_q85, 0.5), med, p95, mx, quantile(st.z, 0.99));
     // The effector's median error meets its bound in every condition but the hardest
     // surroundings (0.21 mm there when last measured).
     const bool light = c == SceneCondition::light_noise;
@@ -195,8 +196,9 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
     pooled.found += st.found;
     pooled.false_landmarks += st.false_landmarks;
   }
-  std::printf("| pooled | %d | %d | %d | %.3f / %.3f / %.3f | %.3f / %.3f / %.3f | %.2f |\n", pooled.frames, pooled.found,
-              pooled.false_landmarks, rms(pooled.corner_own), rms(pooled.corner_q85), rms(pooled.corner_raw),
+  std::printf("| pooled | %d | %d | %d | %.3f / %.3f / %.3f | %.3f | %.3f / %.3f / %.3f | %.2f |\n", pooled.frames,
+              pooled.found, pooled.false_landmarks, rms(pooled.corner_own), rms(pooled.corner_q85), rms(pooled.corner_raw),
+              quantile(pooled.corner_q85, 0.5),
               quantile(pooled.err_mm, 0.5), quantile(pooled.err_mm, 0.95), quantile(pooled.err_mm, 1.0),
               quantile(pooled.z, 0.99));
   // No false landmark; the rest of the targets are not met yet on these scenes, and these pins
