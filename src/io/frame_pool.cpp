@@ -1,14 +1,21 @@
 #include "cdpr/io/frame_pool.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <string>
 
 namespace cdpr::io {
 
+namespace {
+int padded(int n) { return (std::max(n, 1) + FrameBuffer::kPadPx - 1) / FrameBuffer::kPadPx * FrameBuffer::kPadPx; }
+}  // namespace
+
 FrameBuffer::FrameBuffer(int max_width_px, int max_height_px)
     : max_width_px_(max_width_px),
       max_height_px_(max_height_px),
-      y_(static_cast<std::size_t>(max_width_px) * static_cast<std::size_t>(max_height_px)),
+      stride_(padded(max_width_px)),
+      rows_(padded(max_height_px)),
+      y_(static_cast<std::size_t>(stride_) * static_cast<std::size_t>(rows_)),
       cb_(y_.size()),
       cr_(y_.size()) {}
 
@@ -26,9 +33,9 @@ bool FrameBuffer::set_size(int width_px, int height_px, int chroma_width_px, int
 
 YCbCrView FrameBuffer::view() const {
   YCbCrView v;
-  v.y = PlaneView{y_.data(), width_px_, height_px_, max_width_px_};
-  v.cb = PlaneView{cb_.data(), chroma_width_px_, chroma_height_px_, max_width_px_};
-  v.cr = PlaneView{cr_.data(), chroma_width_px_, chroma_height_px_, max_width_px_};
+  v.y = PlaneView{y_.data(), width_px_, height_px_, stride_};
+  v.cb = PlaneView{cb_.data(), chroma_width_px_, chroma_height_px_, stride_};
+  v.cr = PlaneView{cr_.data(), chroma_width_px_, chroma_height_px_, stride_};
   return v;
 }
 

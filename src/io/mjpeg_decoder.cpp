@@ -12,32 +12,55 @@ MjpegDecoder::~MjpegDecoder() {
   if (handle_ != nullptr) tjDestroy(handle_);
 }
 
-Result<void> MjpegDecoder::decode(std::span<const std::uint8_t> jpeg, FrameBuffer& out) {
-  auto r = decode_once(jpeg, out);
-  if (!r && handle_ != nullptr) {
-    // libturbojpeg 2.1 can leave a handle in a bad state after a failed header read or decode
-    // (a good frame after a corrupt one then fails too); a fresh handle is cheap and rare.
-    tjDestroy(handle_);
-    handle_ = tjInitDecompress();
-  }
+void MjpegDecoder::reset_handle() {
+  // libturbojpeg 2.1 can leave a handle in a bad state after a failed header read or decode
+  // (a good frame after a corrupt one then fails too); a fresh handle is cheap and rare.
+  if (handle_ != nullptr) tjDestroy(handle_);
+  handle_ = tjInitDecompress();
+}
+
+Result<vision::JpegPlaneLayout> MjpegDecoder::read_header(std::span<const std::uint8_t> jpeg) {
+  auto r = header_once(jpeg);
+  if (!r) reset_handle();
   return r;
 }
 
-Result<void> MjpegDecoder::decode_once(std::span<const std::uint8_t> jpeg, FrameBuffer& out) {
+Result<void> MjpegDecoder::decode(std::span<const std::uint8_t> jpeg, FrameBuffer& out) {
+  auto r = decode_once(jpeg, out);
+  if (!r) reset_handle();
+  return r;
+}
+
+Result<vision::JpegPlaneLayout> MjpegDecoder::header_once(std::span<const std::uint8_t> jpeg) {
   if (handle_ == nullptr) return fail("JPEG decoder could not be created");
   if (jpeg.size() < 4 || jpeg.size() > 0x7fffffffu) return fail("JPEG: " + std::to_string(jpeg.size()) + " bytes is not a JPEG image");
-  const auto size = static_cast<unsigned long>(jpeg.size());
+  if (jpeg[0] != 0xFF || jpeg[1] != 0xD8) return fail("not a JPEG (no start-of-image marker)");
   int w = 0, h = 0, subsamp = -1, colorspace = -1;
-  if (tjDecompressHeader3(handle_, jpeg.data(), size, &w, &h, &subsamp, &colorspace) != 0) {
+  if (tjDecompressHeader3(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), &w, &h, &subsamp, &colorspace) != 0) {
     return fail(std::string("JPEG header: ") + tjGetErrorStr2(handle_));
+  }
+  if (colorspace == TJCS_CMYK || colorspace == TJCS_YCCK) {
+    return fail(std::string(colorspace == TJCS_CMYK ? "CMYK" : "YCCK") + " JPEG (a print format; expected YCbCr or grayscale)");
   }
   if (colorspace != TJCS_YCbCr && colorspace != TJCS_GRAY) {
     return fail("JPEG: colour space " + std::to_string(colorspace) + " is not YCbCr or grayscale");
   }
-  const bool gray = subsamp == TJSAMP_GRAY;
-  const int cw = gray ? (w + 1) / 2 : tjPlaneWidth(1, w, subsamp);
-  const int ch = gray ? (h + 1) / 2 : tjPlaneHeight(1, h, subsamp);
-  if (cw <= 0 || ch <= 0 || !out.set_size(w, h, cw, ch)) {
+  return vision::jpeg_plane_layout(w, h, subsamp);
+}
+
+Result<void> MjpegDecoder::decode_once(std::span<const std::uint8_t> jpeg, FrameBuffer& out) {
+  auto layout = header_once(jpeg);
+  if (!layout) return std::unexpected(layout.error());
+  const vision::JpegPlaneLayout& l = *layout;
+  const int w = l.width, h = l.height;
+  const int cw = l.gray ? (w + 1) / 2 : l.chroma_width;
+  const int ch = l.gray ? (h + 1) / 2 : l.chroma_height;
+  // The decoder writes the padded planes: they must fit the buffer's rows and stride, not
+  // only the visible size (an odd-sized 4:2:0 frame as large as the buffer writes one more
+  // row and column than it shows).
+  const bool room = l.padded_width <= out.y_stride() && l.padded_height <= out.rows() &&
+                    l.padded_chroma_width <= out.chroma_stride() && l.padded_chroma_height <= out.rows();
+  if (!room || !out.set_size(w, h, cw, ch)) {
     return fail("JPEG " + std::to_string(w) + "x" + std::to_string(h) + " does not fit the " +
                 std::to_string(out.max_width_px()) + "x" + std::to_string(out.max_height_px()) + " frame buffers");
   }
@@ -47,10 +70,10 @@ Result<void> MjpegDecoder::decode_once(std::span<const std::uint8_t> jpeg, Frame
   // for measurement a half-grey frame is wrong data, so it is an error here.
   // LIMITSCANS: refuse progressive JPEGs with absurd scan counts (decode time bomb).
   const int flags = TJFLAG_STOPONWARNING | TJFLAG_LIMITSCANS | TJFLAG_NOREALLOC;
-  if (tjDecompressToYUVPlanes(handle_, jpeg.data(), size, planes, w, strides, h, flags) != 0) {
+  if (tjDecompressToYUVPlanes(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), planes, w, strides, h, flags) != 0) {
     return fail(std::string("JPEG decode: ") + tjGetErrorStr2(handle_));
   }
-  if (gray) {
+  if (l.gray) {
     for (int y = 0; y < ch; ++y) {
       std::memset(out.cb_data() + y * out.chroma_stride(), 128, static_cast<std::size_t>(cw));
       std::memset(out.cr_data() + y * out.chroma_stride(), 128, static_cast<std::size_t>(cw));

@@ -27,7 +27,7 @@ bool BlobFinder::build_from_cr(const PlaneView& cr, int full_width, int full_hei
   if (r.w <= 0 || r.h <= 0) return false;
   mask_.resize(static_cast<std::size_t>(r.w) * static_cast<std::size_t>(r.h));
   // Chroma index nearest a cell's centre; the fixed-point steps avoid a division per sample.
-  const double rx = static_cast<double>(cr.width) / full_width, ry = static_cast<double>(cr.height) / full_height;
+  const double rx = chroma_per_luma(cr.width, full_width), ry = chroma_per_luma(cr.height, full_height);
   const auto t = static_cast<std::uint8_t>(std::min(cr_threshold_, 255));
   for (int j = 0; j < r.h; ++j) {
     const Point2 c = cell_center_px(r.x, r.y + j);

@@ -516,6 +516,8 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
     d.set_error("frame too small");
     return d.result;
   }
+  // A camera reopened at another size: the tracked positions belong to the old frame.
+  if (f.y.width != d.frame_w || f.y.height != d.frame_h) d.tracking_valid = false;
   d.frame_w = f.y.width;
   d.frame_h = f.y.height;
   if (d.mode == Mode::Scale) {
@@ -531,7 +533,7 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
     detect_scale(BgrView{d.bgr.data, d.bgr.cols, d.bgr.rows, static_cast<std::ptrdiff_t>(d.bgr.step), 3}, d.cfg, d.result);
     return d.result;
   }
-  const CrSignal cr{f.cr, static_cast<double>(f.cr.width) / f.y.width, static_cast<double>(f.cr.height) / f.y.height,
+  const CrSignal cr{f.cr, chroma_per_luma(f.cr.width, f.y.width), chroma_per_luma(f.cr.height, f.y.height),
                    f.y.width, f.y.height};
   const LumaSignal luma{f.y};
   d.run(cr, luma, f.y.width, f.y.height, [&](CellRect r) { return d.blobs.build_from_cr(f.cr, f.y.width, f.y.height, r); });
@@ -558,6 +560,7 @@ const DetectionResult& LandmarkDetector::detect_bgr(const BgrView& f) {
     d.set_error("frame too small");
     return d.result;
   }
+  if (f.width != d.frame_w || f.height != d.frame_h) d.tracking_valid = false;
   d.frame_w = f.width;
   d.frame_h = f.height;
   if (d.mode == Mode::Scale) {

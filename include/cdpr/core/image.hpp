@@ -26,4 +26,9 @@ struct YCbCrView {
   PlaneView cr;
 };
 
+/// Chroma samples per luma pixel along one axis of a YCbCr frame: 1 (full resolution) or 1/2
+/// (subsampled: ceil(n / 2) samples, the last one covering a single pixel when n is odd). Not
+/// chroma_n / luma_n, which for an odd n (307 / 613) would misplace every chroma sample.
+inline double chroma_per_luma(int chroma_n, int luma_n) { return chroma_n == luma_n ? 1.0 : 0.5; }
+
 }  // namespace cdpr

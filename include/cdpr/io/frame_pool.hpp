@@ -28,11 +28,16 @@ class FrameBuffer {
   std::uint8_t* y_data() { return y_.data(); }
   std::uint8_t* cb_data() { return cb_.data(); }
   std::uint8_t* cr_data() { return cr_.data(); }
-  /// Row strides in bytes (the capacity width, for every plane).
-  int y_stride() const { return max_width_px_; }
-  int chroma_stride() const { return max_width_px_; }
+  /// Row strides in bytes (the capacity width rounded up to kPadPx, for every plane).
+  int y_stride() const { return stride_; }
+  int chroma_stride() const { return stride_; }
+  /// Rows each plane has room for (the capacity height rounded up to kPadPx).
+  int rows() const { return rows_; }
   int max_width_px() const { return max_width_px_; }
   int max_height_px() const { return max_height_px_; }
+  /// A JPEG decoder writes whole sampling units past the image's right and bottom edges (up to
+  /// 1 px for 4:2:0 at an odd size): the planes have this much room beyond the capacity.
+  static constexpr int kPadPx = 16;
 
   /// The frame currently held.
   YCbCrView view() const;
@@ -46,6 +51,7 @@ class FrameBuffer {
 
  private:
   int max_width_px_, max_height_px_;
+  int stride_, rows_;
   int width_px_ = 0, height_px_ = 0, chroma_width_px_ = 0, chroma_height_px_ = 0;
   std::vector<std::uint8_t> y_, cb_, cr_;
 };

@@ -1,7 +1,10 @@
 // JPEG / MJPEG frame -> pooled YCbCr planes with libturbojpeg (tjDecompressToYUVPlanes: no
 // colour conversion, no allocation per frame). Corrupt or truncated data is an error result
 // (libjpeg warnings are treated as errors), never a crash. Keeps the JPEG's own subsampling
-// (4:2:0, 4:2:2, 4:4:4, ...); grayscale gets neutral 4:2:0 chroma.
+// (4:2:0, 4:2:2, 4:4:0, 4:4:4); grayscale gets neutral 4:2:0 chroma; 4:1:1, CMYK and YCCK are
+// errors that say so. Frames of any size up to the buffer's capacity, odd sizes included (the
+// buffers have room for the decoder's padding, see vision::jpeg_plane_layout).
+// The daemon (camera, frame files) and `cdpr detect` decode with this one class.
 // Threads: one decoder per thread (it owns a turbojpeg handle).
 #pragma once
 
@@ -10,6 +13,7 @@
 
 #include "cdpr/core/result.hpp"
 #include "cdpr/io/frame_pool.hpp"
+#include "cdpr/vision/jpeg_planes.hpp"
 
 namespace cdpr::io {
 
@@ -20,11 +24,17 @@ class MjpegDecoder {
   MjpegDecoder(const MjpegDecoder&) = delete;
   MjpegDecoder& operator=(const MjpegDecoder&) = delete;
 
+  /// The plane sizes decode() would produce, from the JPEG header alone (no pixels decoded);
+  /// an error for what decode() refuses regardless of the buffer (not a JPEG, colour space,
+  /// subsampling, too large).
+  Result<vision::JpegPlaneLayout> read_header(std::span<const std::uint8_t> jpeg);
   /// Decodes one JPEG image into `out` (size set from the JPEG header).
   Result<void> decode(std::span<const std::uint8_t> jpeg, FrameBuffer& out);
 
  private:
+  Result<vision::JpegPlaneLayout> header_once(std::span<const std::uint8_t> jpeg);
   Result<void> decode_once(std::span<const std::uint8_t> jpeg, FrameBuffer& out);
+  void reset_handle();
   void* handle_;  // tjhandle; turbojpeg.h stays out of this header
 };
 
