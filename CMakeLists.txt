@@ -17,6 +17,18 @@ option(CDPR_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 set(CDPR_WARNINGS -Wall -Wextra -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 # Third-party headers are included as SYSTEM so their warnings never fail our build.
 
+if(CDPR_BUILD_FUZZ)
+  # The fuzz build (fuzz/CMakeLists.txt): every library instrumented for coverage and checked by
+  # ASan+UBSan. Clang's own warnings differ from GCC's; the GCC builds keep -Werror.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  list(APPEND CDPR_WARNINGS -Wno-error)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 19)
+    # Clang 16-18 compile libstdc++ 12's <expected> but advertise concepts as 201907L, for
+    # which libstdc++ hides std::expected (Result); clang 14 cannot compile it at all.
+    add_compile_options(-D__cpp_concepts=202002L -Wno-macro-redefined)
+  endif()
+endif()
+
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,6 +1,12 @@
-# libFuzzer targets (clang): cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCDPR_BUILD_FUZZ=ON
-#   -DCDPR_BUILD_TESTS=OFF -DCDPR_BUILD_BENCH=OFF && cmake --build build-fuzz --target fuzz_config
+# libFuzzer targets (clang 16: Debian's clang-16 and libclang-rt-16-dev):
+#   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-16 -DCDPR_BUILD_FUZZ=ON \
+#     -DCDPR_BUILD_TESTS=OFF -DCDPR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+#   cmake --build build-fuzz --target fuzz_image -j2
 #   build-fuzz/fuzz/fuzz_config fuzz/corpus/config -max_total_time=60
+#   nice build-fuzz/fuzz/fuzz_image -max_total_time=1800 -rss_limit_mb=4096 -dict=fuzz/image.dict \
+#     /tmp/image-corpus fuzz/corpus/image   (new inputs go to the first, scratch directory)
+# With CDPR_BUILD_FUZZ every library is built with coverage and ASan+UBSan (top-level
+# CMakeLists.txt), so the fuzzer sees into the code under test, not only into the target.
 # Each target's corpus is also replayed by the GCC test suite (test/fuzz), so regressions fail CI.
 file(GLOB targets CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 foreach(src ${targets})
@@ -10,3 +16,12 @@ foreach(src ${targets})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+
+# The image target builds the io sources that read image files into itself, so the fuzz build
+# needs only core, robot and vision (not the serial, LCM and grbl parts of io and their layers).
+if(TARGET fuzz_image)
+  foreach(f image_file mjpeg_decoder frame_pool frame_files yuv)
+    target_sources(fuzz_image PRIVATE ${PROJECT_SOURCE_DIR}/src/io/${f}.cpp)
+  endforeach()
+  target_link_libraries(fuzz_image PRIVATE cdpr_vision turbojpeg)
+endif()
