@@ -1,6 +1,7 @@
 // `cdpr detect [--config FILE] [--overlay OUT.png] IMAGE...`: landmarks and the effector position
-// of image files as JSON Lines (DESIGN.md contract). JPEG files go through the camera's fast path
-// (native YCbCr planes); other formats through BGR. `--truth TRUTH.jsonl` evaluates a recorded
+// of image files as JSON Lines (DESIGN.md contract). JPEG files go through the daemon's decoder
+// (native YCbCr planes, the camera's fast path); other formats through BGR (io/image_file.hpp). A
+// file that cannot be measured gets a one-line reason and the batch goes on (exit 2 at the end). `--truth TRUTH.jsonl` evaluates a recorded
 // frame set instead and prints the accuracy table (Markdown).
 #include <chrono>
 #include <cstdio>
@@ -15,9 +16,9 @@
 
 #include "command.hpp"
 #include "cdpr/core/config.hpp"
+#include "cdpr/io/image_file.hpp"
 #include "cdpr/vision/detector.hpp"
 #include "cdpr/vision/frame_eval.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
 
 namespace cdpr::cli {
 
@@ -99,12 +100,6 @@ void draw_overlay(cv::Mat& img, const DetectionResult& r) {
   cv::putText(img, buf, at, cv::FONT_HERSHEY_SIMPLEX, fs * 1.2, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
 }
 
-std::vector<std::uint8_t> read_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw UsageError(path + ": cannot open");
-  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
 void run_detect(const DetectArgs& a, Context& ctx) {
   if (!a.truth.empty()) {
     auto stats = evaluate_frame_set(a.truth);
@@ -128,46 +123,19 @@ void run_detect(const DetectArgs& a, Context& ctx) {
   auto det = LandmarkDetector::create(vcfg, cam);
   if (!det) throw UsageError((a.config.empty() ? std::string("config") : a.config) + ": " + det.error().message);
   bool unreadable = false;
+  io::ImageFile input;
   for (std::size_t i = 0; i < a.images.size(); ++i) {
     const std::string& path = a.images[i];
     det->reset_tracking();  // files are independent frames
-    std::string bad;
-    std::vector<std::uint8_t> bytes;
+    // One bad file is reported (stderr and its JSON line) and the batch goes on; exit 2 at the end.
+    Result<void> loaded = fail(path + ": not read");
     try {
-      bytes = read_file(path);
-    } catch (const UsageError& e) {
-      bad = e.what();
+      loaded = input.load(path, !a.overlay.empty());
+    } catch (const std::exception& e) {  // OpenCV or allocation failure inside a decoder
+      loaded = fail(path + ": " + e.what());
     }
-    if (bad.empty() && bytes.empty()) bad = path + ": empty file";
-    std::optional<JpegPlanes> planes;
-    cv::Mat bgr;
-    if (bad.empty() && bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) {
-      auto p = decode_jpeg_planes(bytes);
-      if (!p) {
-        bad = path + ": " + p.error().message;
-      } else {
-        planes = std::move(*p);
-      }
-    }
-    if (bad.empty() && (!planes || !a.overlay.empty())) {
-      cv::Mat raw;
-      try {
-        raw = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-      } catch (const cv::Exception&) {
-      }
-      if (raw.empty()) {
-        bad = path + ": not a readable image";
-      } else if (raw.depth() != CV_8U) {
-        bad = path + ": expected 8-bit pixels";
-      } else if (raw.channels() == 4) {
-        cv::cvtColor(raw, bgr, cv::COLOR_BGRA2BGR);
-      } else if (raw.channels() == 3) {
-        bgr = raw;
-      } else {
-        bad = path + ": expected a colour image (3 channels), got " + std::to_string(raw.channels());
-      }
-    }
-    if (!bad.empty()) {
+    if (!loaded) {
+      const std::string& bad = loaded.error().message;
       std::fprintf(stderr, "cdpr: %s\n", bad.c_str());
       print_json({{"image", path}, {"ok", false}, {"error", bad}, {"landmarks", nlohmann::json::array()},
                   {"effector", nullptr}, {"mode", std::string(det->mode())}, {"time_ms", 0}});
@@ -175,13 +143,11 @@ void run_detect(const DetectArgs& a, Context& ctx) {
       continue;
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const DetectionResult& r =
-        planes ? det->detect(planes->view())
-               : det->detect_bgr(BgrView{bgr.data, bgr.cols, bgr.rows, static_cast<std::ptrdiff_t>(bgr.step), 3});
+    const DetectionResult& r = input.has_planes() ? det->detect(input.planes()) : det->detect_bgr(input.bgr_view());
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     print_json(to_json(path, r, ms));
     if (!a.overlay.empty()) {
-      cv::Mat out = bgr.clone();
+      cv::Mat out = input.bgr().clone();
       draw_overlay(out, r);
       const std::string op = overlay_path(a.overlay, i, a.images.size());
       bool written = false;

@@ -95,23 +95,25 @@ std::string FrameFiles::describe() const {
          (options_.loop ? " (loop)" : "");
 }
 
-Result<void> FrameFiles::load(const std::string& file, FrameBuffer& into) {
-  if (auto r = read_file_bytes(file, bytes_); !r) return r;
-  if (is_jpeg(file)) {
-    if (auto r = decoder_.decode(bytes_, into); !r) return fail(file + ": " + r.error().message);
-    return {};
-  }
-  const cv::Mat raw(1, static_cast<int>(bytes_.size()), CV_8UC1, bytes_.data());
+Result<void> decode_frame_file(std::span<const std::uint8_t> bytes, MjpegDecoder& decoder, FrameBuffer& into) {
+  // By content, not by name: a PNG saved as .jpg is still a frame.
+  if (bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) return decoder.decode(bytes, into);
+  if (bytes.empty()) return fail("empty file");
+  if (bytes.size() > 0x7fffffffu) return fail("larger than 2 GB");
+  const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<std::uint8_t*>(bytes.data()));
   cv::Mat bgr;
   try {
     bgr = cv::imdecode(raw, cv::IMREAD_COLOR);
   } catch (const cv::Exception& e) {
-    return fail(file + ": " + e.what());
+    return fail(std::string("OpenCV: ") + e.err);
   }
-  if (bgr.empty()) return fail(file + ": not a readable PNG image");
-  if (auto r = bgr_to_ycbcr420(bgr.data, bgr.cols, bgr.rows, static_cast<std::ptrdiff_t>(bgr.step[0]), into); !r) {
-    return fail(file + ": " + r.error().message);
-  }
+  if (bgr.empty()) return fail("not a readable JPEG or PNG image");
+  return bgr_to_ycbcr420(bgr.data, bgr.cols, bgr.rows, static_cast<std::ptrdiff_t>(bgr.step[0]), into);
+}
+
+Result<void> FrameFiles::load(const std::string& file, FrameBuffer& into) {
+  if (auto r = read_file_bytes(file, bytes_); !r) return r;
+  if (auto r = decode_frame_file(bytes_, decoder_, into); !r) return fail(file + ": " + r.error().message);
   return {};
 }
 

@@ -1,13 +1,15 @@
 // Recorded frames replayed as a FrameSource: a directory (its *.jpg, *.jpeg, *.png in name
 // order) or a list of files, at a set rate (absolute-time pacing, so no drift), optionally
-// looping. JPEGs decode with the MJPEG decoder exactly as camera frames do; PNGs are read with
-// OpenCV and converted with bgr_to_ycbcr420. The capture timestamp is when a frame is
+// looping. JPEGs (told by their bytes, not their names) decode with the MJPEG decoder exactly as
+// camera frames do; PNGs are read with OpenCV and converted with bgr_to_ycbcr420. The capture timestamp is when a frame is
 // delivered; the sequence counts delivered frames. The JPEG byte buffer is reused (it grows
 // to the largest file once); PNG decoding allocates (a replay convenience, not the camera path).
 // Threads: the capture thread.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -43,6 +45,10 @@ class FrameFiles final : public FrameSource {
   std::vector<std::uint8_t> bytes_;
   MjpegDecoder decoder_;
 };
+
+/// One frame file's bytes into `into`, as FrameFiles delivers it: a JPEG (told by its bytes)
+/// with `decoder`, anything else through OpenCV to BGR, then 4:2:0 (bgr_to_ycbcr420).
+Result<void> decode_frame_file(std::span<const std::uint8_t> bytes, MjpegDecoder& decoder, FrameBuffer& into);
 
 /// Reads a whole file into `bytes` (reusing its capacity).
 Result<void> read_file_bytes(const std::string& path, std::vector<std::uint8_t>& bytes);

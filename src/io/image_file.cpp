@@ -1,0 +1,117 @@
+#include "cdpr/io/image_file.hpp"
+
+#include <algorithm>
+#include <new>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cdpr/io/frame_files.hpp"  // read_file_bytes
+
+namespace cdpr::io {
+
+namespace {
+
+// The same bound as the JPEG decoder's (vision::jpeg_plane_layout): a PNG header that claims a
+// huge size is refused before OpenCV allocates for it.
+constexpr long long kMaxPixels = 1LL << 26;
+constexpr std::uint32_t kMaxSidePx = 16384;
+
+bool is_jpeg(std::span<const std::uint8_t> b) { return b.size() >= 2 && b[0] == 0xFF && b[1] == 0xD8; }
+
+std::uint32_t be32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | std::uint32_t{p[3]};
+}
+
+// The size a PNG's IHDR declares, checked before decoding; non-PNG data passes.
+Result<void> check_png_size(std::span<const std::uint8_t> b) {
+  static constexpr std::uint8_t kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (b.size() < 8 || !std::equal(kSig, kSig + 8, b.begin())) return {};
+  if (b.size() < 24) return fail("truncated PNG (no image header)");
+  const std::uint32_t w = be32(&b[16]), h = be32(&b[20]);
+  if (w > kMaxSidePx || h > kMaxSidePx || static_cast<long long>(w) * h > kMaxPixels) {
+    return fail("PNG " + std::to_string(w) + "x" + std::to_string(h) + " is too large (at most 16384 px a side and 67 Mpx)");
+  }
+  return {};
+}
+
+// OpenCV reads the bytes in place (imdecode does not write its input).
+cv::Mat as_mat(std::span<const std::uint8_t> b) {
+  return cv::Mat(1, static_cast<int>(b.size()), CV_8UC1, const_cast<std::uint8_t*>(b.data()));
+}
+
+}  // namespace
+
+Result<void> ImageFile::load(const std::string& path, bool want_bgr) {
+  has_planes_ = false;
+  bgr_.release();
+  if (auto r = read_file_bytes(path, bytes_); !r) return r;  // the error names the file
+  if (auto r = decode(bytes_, want_bgr); !r) return fail(path + ": " + r.error().message);
+  return {};
+}
+
+Result<void> ImageFile::decode(std::span<const std::uint8_t> bytes, bool want_bgr) {
+  has_planes_ = false;
+  bgr_.release();
+  if (bytes.empty()) return fail("empty file");
+  if (bytes.size() > 0x7fffffffu) return fail("larger than 2 GB");
+  // OpenCV reports some failures by exception; a library reports them as results.
+  try {
+    return is_jpeg(bytes) ? decode_jpeg(bytes, want_bgr) : decode_other(bytes);
+  } catch (const cv::Exception& e) {
+    return fail(std::string("OpenCV: ") + e.err);
+  } catch (const std::bad_alloc&) {
+    return fail("out of memory");
+  }
+}
+
+Result<void> ImageFile::decode_jpeg(std::span<const std::uint8_t> bytes, bool want_bgr) {
+  auto layout = decoder_.read_header(bytes);
+  if (!layout) return std::unexpected(layout.error());
+  // Measured by colour: a grayscale JPEG has none (the daemon's neutral chroma would only say
+  // "no red landmark", which hides why).
+  if (layout->gray) return fail("grayscale JPEG (the landmarks are found by colour)");
+  if (!frame_ || frame_->max_width_px() < layout->width || frame_->max_height_px() < layout->height) {
+    const int w = std::max(layout->width, frame_ ? frame_->max_width_px() : 0);
+    const int h = std::max(layout->height, frame_ ? frame_->max_height_px() : 0);
+    frame_.reset();  // the old buffers go before the new ones are allocated
+    frame_ = std::make_unique<FrameBuffer>(w, h);
+  }
+  if (auto r = decoder_.decode(bytes, *frame_); !r) return r;
+  has_planes_ = true;
+  if (want_bgr) {
+    bgr_ = cv::imdecode(as_mat(bytes), cv::IMREAD_COLOR);
+    if (bgr_.empty()) return fail("JPEG decodes to planes but not to BGR");
+  }
+  return {};
+}
+
+Result<void> ImageFile::decode_other(std::span<const std::uint8_t> bytes) {
+  if (auto r = check_png_size(bytes); !r) return r;
+  cv::Mat raw;
+  try {
+    raw = cv::imdecode(as_mat(bytes), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    raw.release();
+  }
+  if (raw.empty()) return fail("not a readable image (or truncated)");
+  if (raw.dims != 2) return fail("not a 2-D image");
+  if (raw.channels() != 3 && raw.channels() != 4) {
+    return fail(raw.channels() <= 2 ? std::string("grayscale image (the landmarks are found by colour)")
+                                    : "expected a colour image (3 or 4 channels), got " + std::to_string(raw.channels()));
+  }
+  if (raw.depth() == CV_16U) {
+    raw.convertTo(raw, CV_8U, 1.0 / 257.0);  // 65535 -> 255
+  } else if (raw.depth() != CV_8U) {
+    return fail("expected 8- or 16-bit pixels");
+  }
+  if (raw.channels() == 4) {
+    cv::cvtColor(raw, bgr_, cv::COLOR_BGRA2BGR);  // alpha is not part of the scene
+  } else {
+    bgr_ = raw;
+  }
+  return {};
+}
+
+}  // namespace cdpr::io
