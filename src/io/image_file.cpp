@@ -97,6 +97,11 @@ Result<void> ImageFile::decode_other(std::span<const std::uint8_t> bytes) {
   }
   if (raw.empty()) return fail("not a readable image (or truncated)");
   if (raw.dims != 2) return fail("not a 2-D image");
+  if (raw.cols > static_cast<int>(kMaxSidePx) || raw.rows > static_cast<int>(kMaxSidePx) ||
+      static_cast<long long>(raw.cols) * raw.rows > kMaxPixels) {  // formats without a check above
+    return fail("image " + std::to_string(raw.cols) + "x" + std::to_string(raw.rows) +
+                " is too large (at most 16384 px a side and 67 Mpx)");
+  }
   if (raw.channels() != 3 && raw.channels() != 4) {
     return fail(raw.channels() <= 2 ? std::string("grayscale image (the landmarks are found by colour)")
                                     : "expected a colour image (3 or 4 channels), got " + std::to_string(raw.channels()));
