@@ -1,6 +1,7 @@
 #include "cdpr/io/image_file.hpp"
 
 #include <algorithm>
+#include <array>
 #include <new>
 #include <string>
 
@@ -24,16 +25,44 @@ std::uint32_t be32(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | std::uint32_t{p[3]};
 }
 
-// The size a PNG's IHDR declares, checked before decoding; non-PNG data passes.
-Result<void> check_png_size(std::span<const std::uint8_t> b) {
+std::uint32_t crc32(const std::uint8_t* p, std::size_t n) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+// A PNG's chunk structure (lengths, CRCs, IHDR first, IEND reached) and the size its IHDR
+// declares, checked before OpenCV decodes it: libpng prints its own errors on stderr for a
+// truncated or damaged file, which would break the one line per bad file. Non-PNG data passes.
+Result<void> check_png(std::span<const std::uint8_t> b) {
   static constexpr std::uint8_t kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   if (b.size() < 8 || !std::equal(kSig, kSig + 8, b.begin())) return {};
-  if (b.size() < 24) return fail("truncated PNG (no image header)");
-  const std::uint32_t w = be32(&b[16]), h = be32(&b[20]);
-  if (w > kMaxSidePx || h > kMaxSidePx || static_cast<long long>(w) * h > kMaxPixels) {
-    return fail("PNG " + std::to_string(w) + "x" + std::to_string(h) + " is too large (at most 16384 px a side and 67 Mpx)");
+  std::size_t at = 8;
+  for (bool first = true;; first = false) {
+    if (b.size() - at < 12) return fail("truncated PNG (it ends before its IEND chunk)");
+    const std::uint32_t len = be32(&b[at]);
+    const std::string type(reinterpret_cast<const char*>(&b[at + 4]), 4);
+    if (len > 0x7fffffffu || b.size() - at - 12 < len) return fail("truncated PNG (it ends inside chunk " + type + ")");
+    if (crc32(&b[at + 4], len + 4) != be32(&b[at + 8 + len])) return fail("corrupt PNG (chunk " + type + " fails its CRC)");
+    if (first) {
+      if (type != "IHDR" || len != 13) return fail("corrupt PNG (no image header)");
+      const std::uint32_t w = be32(&b[at + 8]), h = be32(&b[at + 12]);
+      if (w > kMaxSidePx || h > kMaxSidePx || static_cast<long long>(w) * h > kMaxPixels) {
+        return fail("PNG " + std::to_string(w) + "x" + std::to_string(h) + " is too large (at most 16384 px a side and 67 Mpx)");
+      }
+    }
+    at += 12 + len;
+    if (type == "IEND") return {};
   }
-  return {};
 }
 
 // OpenCV reads the bytes in place (imdecode does not write its input).
@@ -88,7 +117,7 @@ Result<void> ImageFile::decode_jpeg(std::span<const std::uint8_t> bytes, bool wa
 }
 
 Result<void> ImageFile::decode_other(std::span<const std::uint8_t> bytes) {
-  if (auto r = check_png_size(bytes); !r) return r;
+  if (auto r = check_png(bytes); !r) return r;
   cv::Mat raw;
   try {
     raw = cv::imdecode(as_mat(bytes), cv::IMREAD_UNCHANGED);

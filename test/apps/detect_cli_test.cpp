@@ -110,7 +110,7 @@ TEST(DetectCli, WholeCorpusInOneBatch) {
       {"pulley_241x163_gray.jpg", "grayscale"},
       {"pulley_241x163_gray.png", "grayscale"},
       {"truncated_half.jpg", "JPEG"},
-      {"truncated_half.png", "not a readable image"},
+      {"truncated_half.png", "truncated PNG"},
       {"truncated_header.jpg", "JPEG"},
       {"truncated_progressive.jpg", "JPEG"},
   };
