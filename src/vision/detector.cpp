@@ -159,6 +159,14 @@ struct LandmarkDetector::Impl {
     result.scale_px_per_mm = 0;
   }
 
+  // A frame of another size (a camera reopened at another size, a refused frame in between):
+  // the tracked positions belong to the old frames, so the next frame is searched whole.
+  void size_seen(int w, int h) {
+    if (w != seen_w || h != seen_h) tracking_valid = false;
+    seen_w = w;
+    seen_h = h;
+  }
+
   void set_error(const char* fmt, const char* arg = "") {
     std::snprintf(msg, sizeof msg, fmt, arg);
     result.error.assign(msg);
@@ -435,6 +443,7 @@ struct LandmarkDetector::Impl {
   }
 
   int frame_w = 0, frame_h = 0;
+  int seen_w = 0, seen_h = 0;  ///< size of the last frame given, measured or not
 };
 
 Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::optional<CameraIntrinsics> intrinsics) {
@@ -501,6 +510,7 @@ std::string_view LandmarkDetector::mode() const { return mode_name(impl_->mode);
 const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
   Impl& d = *impl_;
   d.begin();
+  d.size_seen(f.y.width, f.y.height);
   if (f.y.empty() || f.cr.empty() || f.cb.empty()) {
     d.set_error("empty frame (zero size or no data)");
     return d.result;
@@ -516,8 +526,6 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
     d.set_error("frame too small");
     return d.result;
   }
-  // A camera reopened at another size: the tracked positions belong to the old frame.
-  if (f.y.width != d.frame_w || f.y.height != d.frame_h) d.tracking_valid = false;
   d.frame_w = f.y.width;
   d.frame_h = f.y.height;
   if (d.mode == Mode::Scale) {
@@ -543,6 +551,7 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
 const DetectionResult& LandmarkDetector::detect_bgr(const BgrView& f) {
   Impl& d = *impl_;
   d.begin();
+  d.size_seen(f.width, f.height);
   if (f.data == nullptr || f.width <= 0 || f.height <= 0) {
     d.set_error("empty frame (zero size or no data)");
     return d.result;
@@ -560,7 +569,6 @@ const DetectionResult& LandmarkDetector::detect_bgr(const BgrView& f) {
     d.set_error("frame too small");
     return d.result;
   }
-  if (f.width != d.frame_w || f.height != d.frame_h) d.tracking_valid = false;
   d.frame_w = f.width;
   d.frame_h = f.height;
   if (d.mode == Mode::Scale) {

@@ -63,8 +63,10 @@ bool refused(const nlohmann::json& j, const std::string& err) {
 TEST(DetectCli, OddSizedJpegsInOneBatch) {
   const std::string odd = (kCorpus / "odd_613x459_420.jpg").string();
   const std::string clean = kSrc + "/data/frames/clean_00.jpg";
-  for (const std::string& args : {" " + odd + " " + odd + " " + odd, " " + clean + " " + odd,
-                                  " " + (kCorpus / "scene_1917x1077_420.jpg").string() + " " + clean}) {
+  const std::string scene = (kCorpus / "scene_1917x1077_420.jpg").string();
+  const std::vector<std::vector<std::string>> batches{{odd, odd, odd}, {clean, odd}, {scene, clean}};
+  for (const auto& batch : batches) {
+    const std::string args = join(batch);  // (GCC 12 warns falsely on chained string + here)
     const RunResult r = run(kDetect + args);
     ASSERT_EQ(r.exit_code, 0) << args << "\n" << r.err;
     const auto js = lines(r.out);
@@ -73,7 +75,7 @@ TEST(DetectCli, OddSizedJpegsInOneBatch) {
   }
   // The whole frame and its odd crop both show every landmark (positions on identical pixels
   // are compared in test/io/odd_size_test.cpp; these two were encoded separately).
-  const RunResult r = run(kDetect + " " + clean + " " + (kCorpus / "scene_1917x1077_420.jpg").string());
+  const RunResult r = run(kDetect + join({clean, scene}));
   const auto js = lines(r.out);
   ASSERT_EQ(js.size(), 2u);
   ASSERT_EQ(js[0]["landmarks"].size(), 3u);
