@@ -102,10 +102,10 @@ Result<void> ImageFile::decode_jpeg(std::span<const std::uint8_t> bytes, bool wa
   // "no red landmark", which hides why).
   if (layout->gray) return fail("grayscale JPEG (the landmarks are found by colour)");
   if (!frame_ || frame_->max_width_px() < layout->width || frame_->max_height_px() < layout->height) {
-    const int w = std::max(layout->width, frame_ ? frame_->max_width_px() : 0);
-    const int h = std::max(layout->height, frame_ ? frame_->max_height_px() : 0);
+    // Sized for this image, not for the bounding box of all so far: a tall image after a wide
+    // one would otherwise ask for both extremes at once (16384 x 16384 x 3 planes).
     frame_.reset();  // the old buffers go before the new ones are allocated
-    frame_ = std::make_unique<FrameBuffer>(w, h);
+    frame_ = std::make_unique<FrameBuffer>(layout->width, layout->height);
   }
   if (auto r = decoder_.decode(bytes, *frame_); !r) return r;
   has_planes_ = true;

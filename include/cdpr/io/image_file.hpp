@@ -3,7 +3,7 @@
 // YCbCr planes; anything else through OpenCV to 8-bit BGR (16-bit scaled to 8, alpha dropped).
 // Everything the detector cannot measure is a one-line reason naming the file: grayscale,
 // CMYK, 4:1:1, truncated or corrupt data, not an image, too large. Buffers are kept and reused
-// across files (grown to the largest), so one reader serves a batch.
+// across files (replaced when an image does not fit), so one reader serves a batch.
 // Threads: one reader per thread.
 #pragma once
 
