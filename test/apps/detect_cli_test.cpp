@@ -134,6 +134,7 @@ TEST(DetectCli, OpenCvSamplePhotos) {
   const auto js = lines(r.out);
   ASSERT_EQ(js.size(), files.size()) << r.err;
   int measured = 0, refusals = 0;
+  std::map<std::string, int> reasons;
   for (std::size_t i = 0; i < js.size(); ++i) {
     EXPECT_EQ(js[i]["image"], files[i]);
     // No photo shows a landmark (fruit, cards, logos, a baboon): none may be reported.
@@ -141,7 +142,8 @@ TEST(DetectCli, OpenCvSamplePhotos) {
     EXPECT_TRUE(js[i]["effector"].is_null()) << js[i].dump();
     if (refused(js[i], r.err)) {
       ++refusals;
-      std::printf("refused: %s\n", js[i]["error"].get<std::string>().c_str());
+      const std::string e = js[i]["error"].get<std::string>();
+      ++reasons[e.substr(e.find(": ") + 2)];
     } else {
       ++measured;
     }
@@ -151,6 +153,7 @@ TEST(DetectCli, OpenCvSamplePhotos) {
       << r.err;
   std::printf("opencv-doc photos: %zu files, %d measured, %d refused, 0 false landmarks\n", files.size(), measured,
               refusals);
+  for (const auto& [reason, n] : reasons) std::printf("  refused %d: %s\n", n, reason.c_str());
   RecordProperty("measured", measured);
   RecordProperty("refused", refusals);
 }
