@@ -1,8 +1,9 @@
 // `cdpr detect [--config FILE] [--overlay OUT.png] IMAGE...`: landmarks and the effector position
 // of image files as JSON Lines (DESIGN.md contract). JPEG files go through the daemon's decoder
 // (native YCbCr planes, the camera's fast path); other formats through BGR (io/image_file.hpp). A
-// file that cannot be measured gets a one-line reason and the batch goes on (exit 2 at the end). `--truth TRUTH.jsonl` evaluates a recorded
-// frame set instead and prints the accuracy table (Markdown).
+// file that cannot be measured gets a one-line reason and the batch goes on (exit 2 at the end).
+// `--truth TRUTH.jsonl` evaluates a recorded frame set instead and prints the accuracy table
+// (Markdown).
 #include <chrono>
 #include <cstdio>
 #include <fstream>
