@@ -9,3 +9,6 @@ target_link_libraries(cdpr_io PUBLIC cdpr_control cdpr_vision PkgConfig::LCM
 if(TARGET cdpr_lcm_types)
   target_link_libraries(cdpr_io PUBLIC cdpr_lcm_types)
 endif()
+# GCC 12 reports std::regex's own internals as maybe-uninitialized when built with ASan (the
+# asan preset); the warning is in libstdc++, not in this file.
+set_source_files_properties(lcm_bus.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
