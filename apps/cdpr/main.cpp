@@ -6,7 +6,11 @@
 #include "cdpr/core/yaml_reader.hpp"
 
 namespace cdpr::cli {
-void print_json(const nlohmann::json& j) { std::cout << j.dump() << "\n" << std::flush; }
+// Invalid UTF-8 (a file name in another encoding) is replaced, not thrown: one odd name must not
+// end a batch.
+void print_json(const nlohmann::json& j) {
+  std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
+}
 }  // namespace cdpr::cli
 
 int main(int argc, char** argv) {

@@ -40,6 +40,14 @@ std::uint32_t crc32(const std::uint8_t* p, std::size_t n) {
   return c ^ 0xFFFFFFFFu;
 }
 
+// A chunk's type for a message: the file's bytes only when they are the four letters a type is
+// (anything else could break the one-line message or its JSON).
+std::string chunk_name(const std::uint8_t* t) {
+  const auto letter = [](std::uint8_t c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z'); };
+  if (!std::all_of(t, t + 4, letter)) return "a chunk of invalid type";
+  return "chunk " + std::string(reinterpret_cast<const char*>(t), 4);
+}
+
 // A PNG's chunk structure (lengths, CRCs, IHDR first, IEND reached) and the size its IHDR
 // declares, checked before OpenCV decodes it: libpng prints its own errors on stderr for a
 // truncated or damaged file, which would break the one line per bad file. Non-PNG data passes.
@@ -50,18 +58,18 @@ Result<void> check_png(std::span<const std::uint8_t> b) {
   for (bool first = true;; first = false) {
     if (b.size() - at < 12) return fail("truncated PNG (it ends before its IEND chunk)");
     const std::uint32_t len = be32(&b[at]);
-    const std::string type(reinterpret_cast<const char*>(&b[at + 4]), 4);
-    if (len > 0x7fffffffu || b.size() - at - 12 < len) return fail("truncated PNG (it ends inside chunk " + type + ")");
-    if (crc32(&b[at + 4], len + 4) != be32(&b[at + 8 + len])) return fail("corrupt PNG (chunk " + type + " fails its CRC)");
+    const std::string type = chunk_name(&b[at + 4]);
+    if (len > 0x7fffffffu || b.size() - at - 12 < len) return fail("truncated PNG (it ends inside " + type + ")");
+    if (crc32(&b[at + 4], len + 4) != be32(&b[at + 8 + len])) return fail("corrupt PNG (" + type + " fails its CRC)");
     if (first) {
-      if (type != "IHDR" || len != 13) return fail("corrupt PNG (no image header)");
+      if (type != "chunk IHDR" || len != 13) return fail("corrupt PNG (no image header)");
       const std::uint32_t w = be32(&b[at + 8]), h = be32(&b[at + 12]);
       if (w > kMaxSidePx || h > kMaxSidePx || static_cast<long long>(w) * h > kMaxPixels) {
         return fail("PNG " + std::to_string(w) + "x" + std::to_string(h) + " is too large (at most 16384 px a side and 67 Mpx)");
       }
     }
     at += 12 + len;
-    if (type == "IEND") return {};
+    if (type == "chunk IEND") return {};
   }
 }
 

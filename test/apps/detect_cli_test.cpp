@@ -107,6 +107,7 @@ TEST(DetectCli, WholeCorpusInOneBatch) {
       {"empty.jpg", "empty file"},
       {"empty.png", "empty file"},
       {"not_an_image.jpg", "not a readable image"},
+      {"png_chunk_type_newline.png", "truncated PNG"},
       {"pulley_241x163_411.jpg", "4:1:1"},
       {"pulley_241x163_cmyk.jpg", "CMYK"},
       {"pulley_241x163_gray.jpg", "grayscale"},

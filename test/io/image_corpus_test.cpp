@@ -102,6 +102,7 @@ TEST(ImageCorpus, EveryFileIsAFrameOrAClearErrorOnTheDaemonPath) {
       {"empty.png", "empty"},
       {"large_8000x6000.jpg", "does not fit"},
       {"not_an_image.jpg", "not a readable"},
+      {"png_chunk_type_newline.png", "not a readable"},
       {"pulley_241x163_411.jpg", "4:1:1"},
       {"pulley_241x163_cmyk.jpg", "CMYK"},
       {"truncated_half.jpg", "JPEG"},
