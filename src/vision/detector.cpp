@@ -163,6 +163,14 @@ struct LandmarkDetector::Impl {
     result.scale_px_per_mm = 0;
   }
 
+  // A frame of another size (a camera reopened at another size, a refused frame in between):
+  // the tracked positions belong to the old frames, so the next frame is searched whole.
+  void size_seen(int w, int h) {
+    if (w != seen_w || h != seen_h) tracking_valid = false;
+    seen_w = w;
+    seen_h = h;
+  }
+
   void set_error(const char* fmt, const char* arg = "") {
     std::snprintf(msg, sizeof msg, fmt, arg);
     result.error.assign(msg);
@@ -551,6 +559,7 @@ struct LandmarkDetector::Impl {
   }
 
   int frame_w = 0, frame_h = 0;
+  int seen_w = 0, seen_h = 0;  ///< size of the last frame given, measured or not
 };
 
 Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::optional<CameraIntrinsics> intrinsics) {
@@ -618,6 +627,7 @@ std::string_view LandmarkDetector::mode() const { return mode_name(impl_->mode);
 const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
   Impl& d = *impl_;
   d.begin();
+  d.size_seen(f.y.width, f.y.height);
   if (f.y.empty() || f.cr.empty() || f.cb.empty()) {
     d.set_error("empty frame (zero size or no data)");
     return d.result;
@@ -648,7 +658,7 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
     detect_scale(BgrView{d.bgr.data, d.bgr.cols, d.bgr.rows, static_cast<std::ptrdiff_t>(d.bgr.step), 3}, d.cfg, d.result);
     return d.result;
   }
-  const CrSignal cr{f.cr, static_cast<double>(f.cr.width) / f.y.width, static_cast<double>(f.cr.height) / f.y.height,
+  const CrSignal cr{f.cr, chroma_per_luma(f.cr.width, f.y.width), chroma_per_luma(f.cr.height, f.y.height),
                    f.y.width, f.y.height};
   const LumaSignal luma{f.y};
   d.run(cr, luma, f.y.width, f.y.height, [&](CellRect r) { return d.blobs.build_from_cr(f.cr, f.cb, f.y.width, f.y.height, r); });
@@ -658,6 +668,7 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
 const DetectionResult& LandmarkDetector::detect_bgr(const BgrView& f) {
   Impl& d = *impl_;
   d.begin();
+  d.size_seen(f.width, f.height);
   if (f.data == nullptr || f.width <= 0 || f.height <= 0) {
     d.set_error("empty frame (zero size or no data)");
     return d.result;
