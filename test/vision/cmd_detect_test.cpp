@@ -74,14 +74,15 @@ TEST_F(CmdDetect, JsonLinesContract) {
       EXPECT_LT(c[1][1].get<double>(), c[2][1].get<double>());
       EXPECT_GT(c[2][0].get<double>(), c[3][0].get<double>());
       // Fit quality per side (top, right, bottom, left): a clean frame keeps dozens of edge
-      // profiles per side, their points within a few 0.01 px of the line.
+      // profiles per side, their points within a few 0.01 px of the line (an axis-aligned side of
+      // a clean JPEG can be exact: its blocks repeat along it).
       const auto& q = l["quality"];
       ASSERT_EQ(q["profiles_per_side"].size(), 4u);
       ASSERT_EQ(q["edge_rms_px"].size(), 4u);
       ASSERT_EQ(q["luma_profiles_per_side"].size(), 4u);
       for (int k = 0; k < 4; ++k) {
         EXPECT_GE(q["profiles_per_side"][k].get<int>(), 20) << l["name"];
-        EXPECT_GT(q["edge_rms_px"][k].get<double>(), 0.0);
+        EXPECT_GE(q["edge_rms_px"][k].get<double>(), 0.0);
         EXPECT_LT(q["edge_rms_px"][k].get<double>(), 0.3) << l["name"];
       }
     }
