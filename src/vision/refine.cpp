@@ -759,7 +759,13 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     const double cb = ca + (b.c - (b.nx * foot.x + b.ny * foot.y));
     merged[k] = {nx, ny, (wa * ca + wb * cb) / (wa + wb)};
     // Sigma of the weighted mean of two independent estimates.
-    out.line_sigma_px[k] = std::hypot(wa * sa, wb * sb) / (wa + wb);
+    // Sigma of the weighted mean of two independent estimates, and their disagreement at the
+    // side's middle: two signals that see one edge in different places say that one of them is
+    // biased (JPEG ringing, clutter next to the edge), which their spreads do not show.
+    const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
+                   0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
+    const double disagree_px = std::abs(b.nx * m.x + b.ny * m.y - b.c) - std::abs(a.nx * m.x + a.ny * m.y - a.c);
+    out.line_sigma_px[k] = std::hypot(std::hypot(wa * sa, wb * sb) / (wa + wb), 0.5 * disagree_px);
   }
   out.luma_profiles = second.side_profiles;
   if (!finish_geometry(merged, cam, out)) out = first;

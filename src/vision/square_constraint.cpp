@@ -69,7 +69,16 @@ void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const 
     lines[k] = {nx / norm, ny / norm, cc / norm};
   }
   SquareFit out = fit;
-  if (finish_geometry(lines, cam, out)) fit = out;
+  if (!finish_geometry(lines, cam, out)) return;
+  // A side the square moved by more than its sigma was off the others: that shift is part of
+  // its uncertainty.
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Point2 m{0.5 * (fit.corners_ideal[k].x + fit.corners_ideal[(k + 1) % 4].x),
+                   0.5 * (fit.corners_ideal[k].y + fit.corners_ideal[(k + 1) % 4].y)};
+    const Line& l = out.lines[k];
+    out.line_sigma_px[k] = std::hypot(fit.line_sigma_px[k], l.nx * m.x + l.ny * m.y - l.c);
+  }
+  fit = out;
 }
 
 }  // namespace cdpr::vision::detail
