@@ -39,8 +39,10 @@ Result<vision::JpegPlaneLayout> MjpegDecoder::header_once(std::span<const std::u
   if (tjDecompressHeader3(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), &w, &h, &subsamp, &colorspace) != 0) {
     return fail(std::string("JPEG header: ") + tjGetErrorStr2(handle_));
   }
+  // libjpeg-turbo 2.1 can accept a header cut short and leave the fields unset.
+  if (w <= 0 || h <= 0 || colorspace < 0) return fail("JPEG header: truncated or corrupt");
   if (colorspace == TJCS_CMYK || colorspace == TJCS_YCCK) {
-    return fail(std::string(colorspace == TJCS_CMYK ? "CMYK" : "YCCK") + " JPEG (a print format; expected YCbCr or grayscale)");
+    return fail(std::string(colorspace == TJCS_CMYK ? "CMYK" : "YCCK") + " JPEG (a print format; cameras give YCbCr)");
   }
   if (colorspace != TJCS_YCbCr && colorspace != TJCS_GRAY) {
     return fail("JPEG: colour space " + std::to_string(colorspace) + " is not YCbCr or grayscale");

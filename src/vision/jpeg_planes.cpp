@@ -77,6 +77,8 @@ Result<JpegPlanes> decode_jpeg_planes(std::span<const std::uint8_t> bytes) {
   if (tjDecompressHeader3(tj.get(), src, len, &w, &h, &subsamp, &colorspace) != 0) {
     return fail(std::string("corrupt JPEG header: ") + tjGetErrorStr2(tj.get()));
   }
+  // libjpeg-turbo 2.1 can accept a header cut short and leave the fields unset.
+  if (w <= 0 || h <= 0 || colorspace < 0) return fail("JPEG header: truncated or corrupt");
   if (colorspace == TJCS_GRAY || subsamp == TJSAMP_GRAY) return fail("grayscale JPEG (the landmarks are found by colour)");
   if (colorspace != TJCS_YCbCr) {
     return fail(std::string("JPEG colour space is ") + (colorspace == TJCS_CMYK   ? "CMYK"

@@ -63,6 +63,7 @@ TEST(ImageCorpus, EveryFileIsAFrameOrAClearErrorOnTheDaemonPath) {
   auto tracking = detector(true), fresh = detector(false);
   std::map<std::string, std::string> errors;
   int frames = 0, last_w = 0, last_h = 0;
+  std::string last_name;
   for (const auto& f : files) {
     auto got = (*src)->grab(buf, 1.0);
     const std::string name = fs::path(f).filename().string();
@@ -75,6 +76,8 @@ TEST(ImageCorpus, EveryFileIsAFrameOrAClearErrorOnTheDaemonPath) {
     }
     ASSERT_EQ(*got, GrabStatus::frame) << name;
     ++frames;
+    const std::string previous = last_name;
+    last_name = name;
     // After a size change the tracked state is gone: the frame is searched whole.
     const bool resized = buf.width_px() != last_w || buf.height_px() != last_h;
     last_w = buf.width_px();
@@ -87,7 +90,7 @@ TEST(ImageCorpus, EveryFileIsAFrameOrAClearErrorOnTheDaemonPath) {
       EXPECT_TRUE(r.ok) << name << ": " << r.error;
       EXPECT_EQ(r.landmarks.size(), 3u) << name;
       if (resized) {
-        EXPECT_FALSE(r.tracked) << name;
+        EXPECT_FALSE(r.tracked) << name << " after " << previous << " (" << buf.width_px() << "x" << buf.height_px() << ")";
         const auto copy = r;
         EXPECT_LE(max_diff(copy, fresh.detect(buf.view())), 0.01) << name;
       }
