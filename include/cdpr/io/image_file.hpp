@@ -1,6 +1,7 @@
-// One image file to measure (`cdpr detect`), read the way the daemon reads frames where it can: a JPEG
-// (by its bytes, whatever its name) through the daemon's decoder, io::MjpegDecoder, to native
-// YCbCr planes; anything else through OpenCV to 8-bit BGR (16-bit scaled to 8, alpha dropped).
+// One image file to measure (`cdpr detect`), read the way the daemon reads frames where it can:
+// a JPEG (by its bytes, whatever its name) through the daemon's decoder, io::MjpegDecoder, to
+// native YCbCr planes; anything else through OpenCV to 8-bit BGR (16-bit scaled to 8, alpha
+// dropped; a PNG's chunks are checked first, so libpng never prints on a damaged one).
 // Everything the detector cannot measure is a one-line reason naming the file: grayscale,
 // CMYK, 4:1:1, truncated or corrupt data, not an image, too large. Buffers are kept and reused
 // across files (replaced when an image does not fit), so one reader serves a batch.
