@@ -34,15 +34,13 @@ constexpr int kMinInliers = 8;
 constexpr double kErrorCorrelationPx = 8.0;  // a JPEG block
 // Edge points spread wider than this (robust sigma, px) about a side's line may be two edges.
 constexpr double kSplitSigmaPx = 0.3;
-// The fine pass locates each profile's edge with its own levels next to the transition.
-constexpr bool kLocalLevels = true;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
 constexpr double kMaxPlateau = 0.15;    // |mean q - level| just beyond a profile's levels
 constexpr double kMaxPlateauCoarse = 0.3;  // the same on a subsampled chroma grid
 constexpr double kRereadPx = 0.25;  // an edge that moved farther re-reads its levels
 constexpr std::size_t kLevelNeighbours = 3;  // per side along the side, for a profile's levels
 // Profile levels are read this many blur sigmas from the edge (at least the edge window), at
-// most kMaxLevelPx (the fine pass's profiles reach window + 4.5 px).
+// most kMaxLevelPx (fine_reach() makes the fine pass's profiles long enough for that).
 constexpr double kLevelSigmas = 2.2, kMaxLevelPx = 4.0;
 
 double median_inplace(std::vector<double>& v, std::size_t n) {
@@ -371,9 +369,7 @@ double fine_reach(double window_px, double max_shift) {
 
 // The mean of a profile over [c - 0.5, c + 0.5] (three samples of its interpolant): a level.
 [[gnu::always_inline]] inline double level_at(const double* e, int K, double d0, double h, double c) {
-  const double P0[2] = {0, 0};
-  const Profile I{e, P0, K, d0, h, 1.0 / h};
-  return (I.value(c - 0.5) + I.value(c) + I.value(c + 0.5)) / 3;
+  return LocalProfile{e, K, d0, h}.level(c);
 }
 
 // Every profile of a side with local levels (see LocalProfile). Fills s.prof_d (the edge of each
@@ -574,7 +570,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     std::size_t n = 0;
     double slope_sum = 0;
     // From the previous pass's line (d = 0), each profile with its own levels next to its
-    // transition (see locate_edge_local), weighted by its contrast squared (inverse variance).
+    // transition (see LocalProfile), weighted by its contrast squared (inverse variance).
     auto run_local = [&](double shift) {
       // The levels must lie where the side's blur has ended (inside it the position is barely
       // determined, and the plateau test drops the profile): kLevelSigmas blur sigmas out, the
@@ -724,7 +720,7 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
   std::array<Line, 4> lines;
   // From the chroma lines (within a few 0.1 px): a luma edge farther off is another edge.
   if (!one_pass(sig, first.corners_px, fine_reach(window_px, 1.0), window_px, window_px + 1, step_along_px,
-                kMinLumaContrast, true, kLocalLevels, 1.0, cam, scratch, lines, second)) {
+                kMinLumaContrast, true, true, 1.0, cam, scratch, lines, second)) {
     return;
   }
   std::array<Line, 4> merged = first.lines;
@@ -789,7 +785,7 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
     // The fine pass starts from the coarse pass's lines (within ~1 px) or, in tracking, from the
     // predicted corners (within ~2 px).
     if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, false,
-                  kLocalLevels && pass == 1, max_shift, cam, scratch, lines, out)) {
+                  pass == 1, max_shift, cam, scratch, lines, out)) {
       return false;
     }
     if (!finish_geometry(lines, cam, out)) return false;

@@ -3,9 +3,7 @@
 // another seed; and what it costs to render.
 #include "cdpr/sim/random_scene.hpp"
 
-#include <chrono>
 #include <cmath>
-#include <ctime>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -121,34 +119,6 @@ TEST(RandomScene, ConditionsCarryTheirTrouble) {
     EXPECT_GE(noisy.defocus_sigma_px, 1.0);
     EXPECT_TRUE(random_scene(seed, SceneCondition::distractors).spec.distractors.crossing_cables);
     EXPECT_LE(random_scene(seed, SceneCondition::dim_gradient).spec.light_gain, 0.7);
-  }
-}
-
-TEST(RandomScene, RenderTime) {
-  // Measured, not asserted (tests do not depend on timing): render_scene() per 1080p frame,
-  // fresh and in reused memory. CPU time counts every thread OpenCV uses, so it is the fair
-  // figure on a shared machine.
-  using clock = std::chrono::steady_clock;
-  RenderScratch scratch;
-  for (bool reuse : {false, true}) {
-    double total_ms = 0, total_cpu_ms = 0;
-    int n = 0;
-    for (SceneCondition c : scene_conditions()) {
-      const RandomScene r = random_scene(7, c);
-      const auto t0 = clock::now();
-      const std::clock_t c0 = std::clock();
-      auto f = reuse ? render_scene(r.spec, r.effector_mm, scratch) : render_scene(r.spec, r.effector_mm);
-      const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-      const double ms = std::chrono::duration<double, std::milli>(clock::now() - t0).count();
-      ASSERT_TRUE(f);
-      total_ms += ms;
-      total_cpu_ms += cpu_ms;
-      ++n;
-      std::printf("[ measured ] render %-13s %s %.0f ms (CPU %.0f ms)\n", std::string(condition_name(c)).c_str(),
-                  reuse ? "reused memory" : "fresh memory ", ms, cpu_ms);
-    }
-    std::printf("[ measured ] render mean, %s: %.0f ms per 1080p frame (CPU %.0f ms)\n",
-                reuse ? "reused memory" : "fresh memory", total_ms / n, total_cpu_ms / n);
   }
 }
 

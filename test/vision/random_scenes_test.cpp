@@ -138,18 +138,6 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       ASSERT_TRUE(planes) << what;
       const DetectionResult& r_own = det->detect(planes->view());
       const FrameScore own = score(r_own, frame->truth, scene.effector_mm);
-      if (std::getenv("CDPR_RS_DEBUG")) {
-        for (const auto& t : frame->truth.landmarks) {
-          for (const auto& l : r_own.landmarks) {
-            if (l.name == t.name) {
-              std::printf("  %s truth (%.3f, %.3f) det (%.3f, %.3f) size %.3f\n", t.name.c_str(), t.center_px.x(), t.center_px.y(),
-                          l.center_px.x, l.center_px.y, l.measured_size_mm);
-            }
-          }
-        }
-        std::printf("  effector truth (%.3f, %.3f) mm det (%.3f, %.3f) mode %s\n", scene.effector_mm.x(), scene.effector_mm.y(),
-                    r_own.effector.position_mm.x, r_own.effector.position_mm.y, std::string(r_own.mode).c_str());
-      }
       ++st.frames;
       st.false_landmarks += own.false_landmarks;
       if (own.all_found && own.corner_rms_px > 0.3) std::printf("  inaccurate: %s: corner RMS %.2f px\n", what.c_str(), own.corner_rms_px);
