@@ -1,10 +1,15 @@
 find_package(benchmark REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 # One benchmark binary per bench/*_bench.cpp; each measures the project and its baseline.
 file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 foreach(src ${benches})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE cdpr_all benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(${name} PRIVATE cdpr_all benchmark::benchmark benchmark::benchmark_main ${OpenCV_LIBS})
+  target_include_directories(${name} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  if(TARGET cdpr_lcm_types)
+    target_link_libraries(${name} PRIVATE cdpr_lcm_types)  # benches encode the daemon's messages
+  endif()
   target_compile_options(${name} PRIVATE ${CDPR_WARNINGS})
   target_compile_definitions(${name} PRIVATE CDPR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

@@ -15,7 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 #include "cdpr/vision/scale_method.hpp"
 
 namespace {
@@ -24,7 +24,7 @@ using namespace cdpr;
 using namespace cdpr::vision;
 
 struct Frame {
-  JpegPlanes planes;
+  io::JpegPlanes planes;
   cv::Mat bgr;
   BgrView view() const { return {bgr.data, bgr.cols, bgr.rows, static_cast<std::ptrdiff_t>(bgr.step), 3}; }
 };
@@ -32,7 +32,7 @@ struct Frame {
 const Frame& frame() {
   static const Frame f = [] {
     const std::string path = std::string(CDPR_SOURCE_DIR) + "/data/frames/clean_00.jpg";
-    auto p = read_jpeg_planes(path);
+    auto p = io::read_jpeg_planes(path);
     if (!p) {
       std::fprintf(stderr, "%s\n", p.error().message.c_str());
       std::exit(2);

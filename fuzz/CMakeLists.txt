@@ -20,8 +20,10 @@ endforeach()
 # The image target builds the io sources that read image files into itself, so the fuzz build
 # needs only core, robot and vision (not the serial, LCM and grbl parts of io and their layers).
 if(TARGET fuzz_image)
-  foreach(f image_file mjpeg_decoder frame_pool frame_files yuv)
+  foreach(f image_file jpeg_planes mjpeg_decoder frame_pool frame_files yuv)
     target_sources(fuzz_image PRIVATE ${PROJECT_SOURCE_DIR}/src/io/${f}.cpp)
   endforeach()
-  target_link_libraries(fuzz_image PRIVATE cdpr_vision turbojpeg)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+  target_link_libraries(fuzz_image PRIVATE cdpr_vision turbojpeg ${OpenCV_LIBS})
+  target_include_directories(fuzz_image SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()

@@ -5,7 +5,7 @@
 //      planes, anything else through OpenCV to BGR; then the detector on what it gave;
 //   2. the daemon's frame path (io::decode_frame_file into a pooled 1920x1080 buffer, as frame
 //      files and camera MJPEG are decoded) and the daemon's detector;
-//   3. the vision decoder (vision::decode_jpeg_planes: frame evaluation, bench) and a detector.
+//   3. the file decoder (io::decode_jpeg_planes: frame evaluation, bench) and a detector.
 // Each step gives a result or a one-line error: never a crash, UB, a leak or an exception.
 #include <cstddef>
 #include <cstdint>
@@ -20,7 +20,7 @@
 #include "cdpr/io/image_file.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 
 namespace {
 
@@ -79,7 +79,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(s.daemon_detector.detect(s.daemon_frame.view()));
   }
 
-  if (auto p = vision::decode_jpeg_planes(bytes); !p) {
+  if (auto p = io::decode_jpeg_planes(bytes); !p) {
     check_message(p.error().message);
   } else {
     check(s.vision_detector.detect(p->view()));

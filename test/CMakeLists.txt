@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 include(GoogleTest)
 
 # One test binary per layer folder (test/<layer>/*_test.cpp), linked to that layer's library
@@ -27,7 +28,13 @@ foreach(dir ${test_dirs})
   else()
     target_link_libraries(${exe} PRIVATE cdpr_all)
   endif()
-  target_link_libraries(${exe} PRIVATE GTest::gmock GTest::gtest_main)
+  # Tests make and check images with OpenCV itself (cv::projectPoints, JPEG coding) and speak
+  # the daemon's LCM messages.
+  target_link_libraries(${exe} PRIVATE GTest::gmock GTest::gtest_main ${OpenCV_LIBS})
+  target_include_directories(${exe} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  if(TARGET cdpr_lcm_types)
+    target_link_libraries(${exe} PRIVATE cdpr_lcm_types)
+  endif()
   target_include_directories(${exe} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(${exe} PRIVATE ${CDPR_WARNINGS})
   target_compile_definitions(${exe} PRIVATE
@@ -41,11 +48,10 @@ foreach(dir ${test_dirs})
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
-# The scene renderer's tests check it against OpenCV itself (cv::projectPoints, JPEG decoding).
-if(TARGET cdpr_sim_tests)
-  find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
-  target_link_libraries(cdpr_sim_tests PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
-  target_include_directories(cdpr_sim_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# The detector is judged on recorded and rendered frames read through the camera's own decoder
+# (io) and the frame-set evaluation (eval), with intrinsics from camera files (calib).
+if(TARGET cdpr_vision_tests)
+  target_link_libraries(cdpr_vision_tests PRIVATE cdpr_eval cdpr_io cdpr_calib)
 endif()
 
 # Every fuzz target's corpus (fuzz/corpus/<name without fuzz_>/) is replayed with GCC, so the

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <csignal>
+#include <iostream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -53,7 +54,7 @@ Session open_session(const BoardArgs& a) {
   auto model = RobotModel::create(cfg.robot, cfg.drives);
   if (!model) throw UsageError(a.config + ": " + model.error().message);
   auto link = GrblLink::connect(cfg.board, cfg.control);
-  if (!link) throw UsageError(link.error().message);
+  if (!link) throw std::runtime_error(link.error().message);  // the board, not the arguments: exit 1
   return Session{std::move(cfg), std::move(*model), std::move(*link)};
 }
 
@@ -140,6 +141,7 @@ void stream(Session& s, Path path, const BoardArgs& a, Context& ctx) {
         {"late_max_us", rep.loop.max_late_s * 1e6}}}};
   print_json(j);
   ctx.exit_code = rep.completed ? 0 : 1;
+  if (!rep.completed) std::cerr << "cdpr: board: " << traj->path().name << " failed: " << one_line(rep.error) << "\n";
 }
 
 Eigen::Vector2d finite_point(double x, double y, const char* what) {
@@ -174,7 +176,7 @@ void add_board_command(CLI::App& app, Context& ctx) {
   settings->callback([a, &ctx] {
     Session s = open_session(*a);
     auto actual = s.link->read_settings();
-    if (!actual) throw UsageError(actual.error().message);
+    if (!actual) throw std::runtime_error(actual.error().message);
     const auto expected = expected_grbl_settings(s.model, s.cfg.board, s.link->info().grblhal);
     auto checks = check_grbl_settings(expected, *actual);
     nlohmann::json written = nlohmann::json::array();
@@ -182,11 +184,11 @@ void add_board_command(CLI::App& app, Context& ctx) {
       for (const auto& c : checks) {
         if (c.matches || !c.actual) continue;
         const std::string line = format_grbl_setting(c.number, c.expected);
-        if (auto r = s.link->command(line); !r) throw UsageError("writing " + line + ": " + r.error().message);
+        if (auto r = s.link->command(line); !r) throw std::runtime_error("writing " + line + ": " + r.error().message);
         written.push_back(line);
       }
       actual = s.link->read_settings();
-      if (!actual) throw UsageError(actual.error().message);
+      if (!actual) throw std::runtime_error(actual.error().message);
       checks = check_grbl_settings(expected, *actual);
     }
     nlohmann::json list = nlohmann::json::array();

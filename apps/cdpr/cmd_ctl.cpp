@@ -3,14 +3,18 @@
 // (io/command_client.hpp does the protocol). The command is checked locally first (the
 // daemon's own parse_command): a malformed one is exit 2 and nothing is sent. Prints one JSON
 // line with the final acknowledgement; exit 0 accepted (with --wait: succeeded), 1 refused or
-// failed, 3 no acknowledgement / completion within the timeout, 2 bad arguments.
+// failed, 3 no acknowledgement / completion within the timeout or the daemon lost, 2 bad
+// arguments. Ctrl-C (or SIGTERM) while waiting sends `stop` for the command it started.
+#include <atomic>
 #include <charconv>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,13 +49,6 @@ std::string lcm_url_of(const CtlArgs& a) {
     config_url = load_config("config/default.yaml").lcm.url;
   }
   return io::select_lcm_url(a.lcm_url, config_url);
-}
-
-std::string one_line(std::string s) {
-  for (char& c : s) {
-    if (c == '\n' || c == '\r') c = ' ';
-  }
-  return s;
 }
 
 double number(const std::string& name, const std::string& w) {
@@ -145,6 +142,42 @@ void run_status(const CtlArgs& a, Context& ctx) {
   ctx.exit_code = 0;
 }
 
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_interrupt(int) { g_interrupted.store(true, std::memory_order_relaxed); }
+
+// While it lives, SIGINT and SIGTERM only set g_interrupted (the wait loop polls it every 0.1 s).
+class InterruptGuard {
+ public:
+  InterruptGuard() {
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~InterruptGuard() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+// The user interrupted a command the daemon accepted: stop the robot, say what happened.
+std::string stop_after_interrupt(io::CommandClient& client, const io::CommandReply& r, double timeout_s) {
+  if (!r.accepted || r.done) return "interrupted";
+  io::CommandRequest stop;
+  stop.name = "stop";
+  io::CommandWaitOptions opt;
+  opt.ack_timeout_s = timeout_s;
+  auto s = client.send(stop, opt);
+  const bool stopped = s && (s->outcome == io::CommandOutcome::accepted || s->outcome == io::CommandOutcome::succeeded);
+  return stopped ? "interrupted: sent stop (accepted)" : "interrupted: sent stop, but the daemon did not acknowledge it";
+}
+
 void run_command(const CtlArgs& a, Context& ctx) {
   const std::string& name = a.words[0];
   io::CommandRequest req;
@@ -175,8 +208,14 @@ void run_command(const CtlArgs& a, Context& ctx) {
   opt.wait_done = a.wait || recording;
   opt.done_timeout_s = a.wait_timeout_s;
   std::vector<io::RecordRow> rows;
+  g_interrupted.store(false);
+  opt.cancel = &g_interrupted;
+  std::optional<InterruptGuard> guard;
+  if (opt.wait_done) guard.emplace();
   auto r = client->send(req, opt, 0, recording ? &rows : nullptr);
+  guard.reset();
   if (!r) throw std::runtime_error(r.error().message);
+  if (r->outcome == io::CommandOutcome::interrupted) r->reason = stop_after_interrupt(*client, *r, a.timeout_s);
 
   print_json({{"id", r->id},
               {"command", r->name},
@@ -217,7 +256,8 @@ void add_ctl_command(CLI::App& app, Context& ctx) {
       "           path FILE.csv | stop | estop | clear | calibrate [POSES] | status\n"
       "  Prints one JSON line {id, command, accepted, done, succeeded, reason, error_mm, elapsed_s}\n"
       "  (status: the latest CDPR_STATE and CDPR_HEALTH). Exit 0 accepted (--wait: succeeded),\n"
-      "  1 refused or failed, 2 bad arguments (nothing sent), 3 no acknowledgement / completion in time.");
+      "  1 refused, failed or interrupted (Ctrl-C while waiting sends stop), 2 bad arguments (nothing sent),\n"
+      "  3 no acknowledgement / completion in time, or the daemon stopped publishing or restarted (2 s).");
   cmd->add_option("--config", a->config, "config file, for lcm.url (default: config/default.yaml if present)");
   cmd->add_option("--lcm-url", a->lcm_url, "LCM URL (default: $LCM_DEFAULT_URL, else the config's lcm.url)");
   cmd->add_option("--timeout-s", a->timeout_s, "wait this long for the acknowledgement (status: for telemetry)")

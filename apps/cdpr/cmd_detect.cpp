@@ -16,10 +16,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "command.hpp"
+#include "cdpr/calib/camera_file.hpp"
 #include "cdpr/core/config.hpp"
+#include "cdpr/eval/frame_eval.hpp"
 #include "cdpr/io/image_file.hpp"
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/frame_eval.hpp"
 
 namespace cdpr::cli {
 
@@ -109,9 +110,9 @@ void draw_overlay(cv::Mat& img, const DetectionResult& r) {
 
 void run_detect(const DetectArgs& a, Context& ctx) {
   if (!a.truth.empty()) {
-    auto stats = evaluate_frame_set(a.truth);
+    auto stats = eval::evaluate_frame_set(a.truth);
     if (!stats) throw UsageError(stats.error().message);
-    std::fputs(markdown_table(*stats).c_str(), stdout);
+    std::fputs(eval::markdown_table(*stats).c_str(), stdout);
     ctx.exit_code = 0;
     return;
   }
@@ -122,7 +123,7 @@ void run_detect(const DetectArgs& a, Context& ctx) {
     const Config cfg = load_config(a.config);
     vcfg = cfg.vision;
     if (!cfg.camera.intrinsics_file.empty()) {
-      auto c = load_camera_intrinsics(cfg.camera.intrinsics_file);
+      auto c = calib::load_camera_intrinsics(cfg.camera.intrinsics_file);
       if (!c) throw UsageError(c.error().message);
       cam = *c;
     }

@@ -22,6 +22,8 @@ struct Context {
 
 /// Prints one JSON document on one line (JSON Lines).
 void print_json(const nlohmann::json& j);
+/// `s` with its line breaks turned into spaces: every message on stderr is one line.
+std::string one_line(std::string s);
 
 void add_kinematics_command(CLI::App& app, Context& ctx);
 void add_detect_command(CLI::App& app, Context& ctx);

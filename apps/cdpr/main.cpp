@@ -11,6 +11,13 @@ namespace cdpr::cli {
 void print_json(const nlohmann::json& j) {
   std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
 }
+
+std::string one_line(std::string s) {
+  for (char& c : s) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return s;
+}
 }  // namespace cdpr::cli
 
 int main(int argc, char** argv) {
@@ -44,7 +51,7 @@ int main(int argc, char** argv) {
     std::cerr << "cdpr: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "cdpr: " << e.what() << "\n";
+    std::cerr << "cdpr: " << one_line(e.what()) << "\n";
     return 1;
   }
   return ctx.exit_code;

@@ -73,7 +73,12 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
     c.text = std::string(text);
     return c;
   }
-  return fail("malformed command: unknown command '" + std::string(name) +
+  // Echo at most 64 characters: a name is untrusted input and may be any size.
+  constexpr std::size_t kEchoMax = 64;
+  const std::string shown = name.size() <= kEchoMax ? std::string(name)
+                                                    : std::string(name.substr(0, kEchoMax)) + "... (" +
+                                                          std::to_string(name.size()) + " bytes)";
+  return fail("malformed command: unknown command '" + shown +
               "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate)");
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -23,12 +24,17 @@ std::string format_number(double v) {
 }  // namespace
 
 YAML::Node load_yaml_file(const std::string& path) {
+  std::error_code ec;
+  // An ifstream opens a directory fine and only fails on the first read, deep inside yaml-cpp.
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a config file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open file");
   try {
     return YAML::Load(in);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  } catch (const std::exception& e) {  // a read error (EIO, a FIFO that closed) from the stream
+    throw ConfigError(path + ": cannot read file: " + e.what());
   }
 }
 

@@ -47,6 +47,8 @@ const char* to_string(CommandOutcome o) {
     case CommandOutcome::failed: return "failed";
     case CommandOutcome::no_ack: return "no_ack";
     case CommandOutcome::no_completion: return "no_completion";
+    case CommandOutcome::daemon_lost: return "daemon_lost";
+    case CommandOutcome::interrupted: return "interrupted";
   }
   return "?";
 }
@@ -56,9 +58,11 @@ int exit_status(CommandOutcome o) {
     case CommandOutcome::accepted:
     case CommandOutcome::succeeded: return 0;
     case CommandOutcome::refused:
-    case CommandOutcome::failed: return 1;
+    case CommandOutcome::failed:
+    case CommandOutcome::interrupted: return 1;
     case CommandOutcome::no_ack:
-    case CommandOutcome::no_completion: return 3;
+    case CommandOutcome::no_completion:
+    case CommandOutcome::daemon_lost: return 3;
   }
   return 1;
 }
@@ -238,6 +242,8 @@ struct CommandClient::Shared {
   bool accepted = false;
   bool final = false;
   double accept_at_s = 0;
+  std::int64_t daemon_instance = 0;  // instance id of the daemon that accepted (0: unknown)
+  std::int64_t other_instance = 0;   // a state from another instance arrived after the accept
   cdpr::command_ack_t last_ack;
   std::vector<RecordRow>* record = nullptr;
 
@@ -256,6 +262,7 @@ struct CommandClient::Shared {
     if (!accepted) {
       accepted = true;
       accept_at_s = clock();
+      daemon_instance = m->instance_id;
     }
     if (m->done) {
       last_ack = std::move(*m);
@@ -271,8 +278,30 @@ struct CommandClient::Shared {
       ++malformed;
       return;
     }
+    if (accepted && !final && daemon_instance != 0 && m->instance_id != 0 && m->instance_id != daemon_instance) {
+      other_instance = m->instance_id;  // a restarted (or second) daemon: not the one running our command
+      return;
+    }
     state = std::move(*m);
     state_at_s = clock();
+  }
+
+  // While waiting for the done ack: why the daemon that accepted cannot finish it, or empty.
+  std::string daemon_gone(double now, const CommandWaitOptions& opt) const {
+    char buf[200];
+    if (other_instance != 0) {
+      std::snprintf(buf, sizeof buf,
+                    "the daemon restarted (instance %016llx, now %016llx): the command's outcome is unknown",
+                    static_cast<unsigned long long>(daemon_instance), static_cast<unsigned long long>(other_instance));
+      return buf;
+    }
+    const double quiet_s = now - std::max(state_at_s, accept_at_s);
+    if (quiet_s > opt.daemon_silence_s) {
+      std::snprintf(buf, sizeof buf, "the daemon stopped publishing (no CDPR_STATE for %.1f s): the command's outcome is unknown",
+                    quiet_s);
+      return buf;
+    }
+    return {};
   }
 
   void on_health(std::span<const std::uint8_t> d) {
@@ -346,6 +375,7 @@ Result<CommandReply> CommandClient::send(const CommandRequest& req, const Comman
   s.accepted = false;
   s.final = false;
   s.accept_at_s = 0;
+  s.daemon_instance = s.other_instance = 0;
   s.last_ack = cdpr::command_ack_t{};
   s.record = record;
 
@@ -426,7 +456,11 @@ Result<CommandReply> CommandClient::send(const CommandRequest& req, const Comman
         std::snprintf(buf, sizeof buf, "accepted, but not done within %.3g s", opt.done_timeout_s);
         return done(CommandOutcome::no_completion, buf);
       }
+      if (std::string gone = s.daemon_gone(now, opt); !gone.empty()) return done(CommandOutcome::daemon_lost, gone);
       wait_s = std::min(left, 0.1);
+    }
+    if (opt.cancel != nullptr && opt.cancel->load(std::memory_order_relaxed)) {
+      return done(CommandOutcome::interrupted, "interrupted");
     }
     if (auto r = bus_.handle(std::max(wait_s, 0.0)); !r) {
       s.record = nullptr;

@@ -15,6 +15,11 @@ constexpr char kReset = 0x18;
 constexpr char kJogCancel = static_cast<char>(0x85);
 constexpr double kWriteTimeoutS = 0.5;
 constexpr double kBootloaderS = 2.5;
+// A board still booting when the soft reset went out prints its boot banner first and the
+// reset's banner after it (real grblHAL within about a second of power-up); bring-up goes on
+// only once no banner has come for this long.
+constexpr double kBannerSettleS = 0.3;
+constexpr int kStartupAttempts = 3;
 // Host queue and in-flight capacities (the config caps them further).
 constexpr std::size_t kPendingCapacity = 1024;
 constexpr std::size_t kInFlightCapacity = 512;
@@ -56,6 +61,10 @@ Result<std::unique_ptr<GrblLink>> GrblLink::connect(const BoardConfig& board, co
 }
 
 Result<void> GrblLink::startup() {
+  struct EndOfStartup {
+    bool& flag;
+    ~EndOfStartup() { flag = false; }
+  } end_of_startup{in_startup_};
   port_.flush_input();
   snap_.state = LinkState::idle;
   expect_welcome_ = true;
@@ -66,7 +75,6 @@ Result<void> GrblLink::startup() {
   // and then print the welcome themselves; allow for that on top of the response timeout.
   const double welcome_timeout = timeout + kBootloaderS;
   auto welcomed = wait_for([&] { return !expect_welcome_; }, welcome_timeout);
-  in_startup_ = false;
   if (!welcomed) {
     char secs[32];
     std::snprintf(secs, sizeof secs, "%.1f", welcome_timeout);
@@ -75,7 +83,7 @@ Result<void> GrblLink::startup() {
   }
   // Until $I tells the RX size, count against the smallest buffer any grbl has.
   info_.rx_buffer_bytes = 127;
-  auto lines = command("$I", timeout);
+  auto lines = settled_command("$I", timeout);
   if (!lines) return fail(board_.port + ": $I failed: " + lines.error().message);
   for (const auto& l : *lines) {
     const GrblLine g = classify_line(l);
@@ -118,6 +126,20 @@ Result<void> GrblLink::startup() {
   return {};
 }
 
+Result<std::vector<std::string>> GrblLink::settled_command(std::string_view line, double timeout_s) {
+  Result<std::vector<std::string>> r = fail("not sent");
+  for (int attempt = 0; attempt < kStartupAttempts; ++attempt) {
+    settling_ = true;
+    auto quiet = wait_for([&] { return now_s() - last_banner_s_ >= kBannerSettleS; }, kBannerSettleS + timeout_s);
+    settling_ = false;
+    if (!quiet) return fail("the board kept resetting: " + quiet.error().message);
+    const std::uint64_t banners_before = banners_;
+    r = command(line, timeout_s);
+    if (r || banners_ == banners_before) return r;  // answered, or failed for another reason
+  }
+  return r;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Receiving
 
@@ -155,8 +177,9 @@ void GrblLink::poll() {
   if (port_.is_open()) {
     send_pending();
     const double period = 1.0 / board_.status_poll_rate_hz;
-    // No `?` while waiting for the start-up welcome: a bootloader must not be fed bytes.
-    const bool booting = in_startup_ && expect_welcome_;
+    // No `?` while waiting for the start-up welcome (a bootloader must not be fed bytes) or for
+    // the banners to settle (a board still booting answers nothing).
+    const bool booting = in_startup_ && (expect_welcome_ || settling_);
     if (now >= next_poll_s_ && !booting) {
       if (write_realtime('?')) {
         if (first_unanswered_poll_s_ < 0) first_unanswered_poll_s_ = now;
@@ -285,6 +308,12 @@ void GrblLink::handle_welcome(std::string_view line) {
   discard_all();
   need_preamble_ = true;
   holding_ = false;
+  ++banners_;
+  last_banner_s_ = now_s();
+  if (in_startup_) {  // the boot banner, our reset's banner, or both: expected during bring-up
+    expect_welcome_ = false;
+    return;
+  }
   if (expect_welcome_) {
     expect_welcome_ = false;
     if (stop_phase_ == StopPhase::reset_sent) stop_phase_ = StopPhase::none;
@@ -573,9 +602,13 @@ Result<std::vector<std::string>> GrblLink::command_raw(std::string_view line, do
     return std::unexpected(pushed.error());
   }
   command_seq_ = next_seq_ - 1;
-  auto r = wait_for([&] { return command_reply_.has_value(); }, timeout_s > 0 ? timeout_s : board_.response_timeout_s);
+  const std::uint64_t banners_before = banners_;
+  // A reset while the line is pending flushed it: its answer will never come.
+  auto r = wait_for([&] { return command_reply_.has_value() || banners_ != banners_before; },
+                    timeout_s > 0 ? timeout_s : board_.response_timeout_s);
   collector_ = nullptr;
   command_seq_ = 0;
+  if (r && !command_reply_) r = fail("the board reset while it was pending");
   if (!r) {
     discard_all();
     return fail("'" + std::string(line) + "': " + r.error().message);

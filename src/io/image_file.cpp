@@ -14,7 +14,7 @@ namespace cdpr::io {
 
 namespace {
 
-// The same bound as the JPEG decoder's (vision::jpeg_plane_layout): a PNG header that claims a
+// The same bound as the JPEG decoder's (io::jpeg_plane_layout): a PNG header that claims a
 // huge size is refused before OpenCV allocates for it.
 constexpr long long kMaxPixels = 1LL << 26;
 constexpr std::uint32_t kMaxSidePx = 16384;

@@ -221,13 +221,13 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
     w.string();  // name
     w.count(8);  // args
   } else if (type_name == "command_ack_t") {
-    w.skip(16);  // utime, id
+    w.skip(24);  // utime, instance_id, id
     w.string();  // name
     w.skip(3);   // accepted, done, succeeded
     w.string();  // reason
     w.count(8);  // error_mm
   } else if (type_name == "state_t") {
-    w.skip(16);  // utime, sequence
+    w.skip(24);  // utime, instance_id, sequence
     w.string();  // mode
     w.string();  // fault
     w.skip(8 + 1 + 8);                                 // active_command_id, homed, calibration_generation
@@ -239,7 +239,7 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
     w.skip(8);   // vision_time_s
     w.count(kLandmarkMin);
   } else if (type_name == "health_t") {
-    w.skip(8 * 8);  // utime ... latency_max_s
+    w.skip(9 * 8);  // utime, instance_id ... latency_max_s
     w.count(kThreadHealthMin);
   } else if (type_name == "calibration_t") {
     w.skip(8);   // utime

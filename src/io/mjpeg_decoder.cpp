@@ -19,7 +19,7 @@ void MjpegDecoder::reset_handle() {
   handle_ = tjInitDecompress();
 }
 
-Result<vision::JpegPlaneLayout> MjpegDecoder::read_header(std::span<const std::uint8_t> jpeg) {
+Result<JpegPlaneLayout> MjpegDecoder::read_header(std::span<const std::uint8_t> jpeg) {
   auto r = header_once(jpeg);
   if (!r) reset_handle();
   return r;
@@ -31,7 +31,26 @@ Result<void> MjpegDecoder::decode(std::span<const std::uint8_t> jpeg, FrameBuffe
   return r;
 }
 
-Result<vision::JpegPlaneLayout> MjpegDecoder::header_once(std::span<const std::uint8_t> jpeg) {
+Result<void> MjpegDecoder::decode_into(std::span<const std::uint8_t> jpeg, const JpegPlaneLayout& l, const PlaneTargets& out) {
+  if (handle_ == nullptr) return fail("JPEG decoder could not be created");
+  if (jpeg.size() > 0x7fffffffu) return fail("JPEG larger than 2 GB");
+  unsigned char* planes[3] = {out.y, out.cb, out.cr};
+  int strides[3] = {out.y_stride, out.chroma_stride, out.chroma_stride};
+  // STOPONWARNING: a truncated or damaged stream is a warning to libjpeg (it pads with grey);
+  // for measurement a half-grey frame is wrong data, so it is an error here.
+  // LIMITSCANS: refuse progressive JPEGs with absurd scan counts (decode time bomb).
+  // NOREALLOC: the planes are the caller's; the decoder never replaces them.
+  const int flags = TJFLAG_STOPONWARNING | TJFLAG_LIMITSCANS | TJFLAG_NOREALLOC;
+  if (tjDecompressToYUVPlanes(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), planes, l.width, strides,
+                              l.height, flags) != 0) {
+    const std::string why = tjGetErrorStr2(handle_);
+    reset_handle();
+    return fail("corrupt or truncated JPEG: " + why);
+  }
+  return {};
+}
+
+Result<JpegPlaneLayout> MjpegDecoder::header_once(std::span<const std::uint8_t> jpeg) {
   if (handle_ == nullptr) return fail("JPEG decoder could not be created");
   if (jpeg.size() < 4 || jpeg.size() > 0x7fffffffu) return fail("JPEG: " + std::to_string(jpeg.size()) + " bytes is not a JPEG image");
   if (jpeg[0] != 0xFF || jpeg[1] != 0xD8) return fail("not a JPEG (no start-of-image marker)");
@@ -47,13 +66,13 @@ Result<vision::JpegPlaneLayout> MjpegDecoder::header_once(std::span<const std::u
   if (colorspace != TJCS_YCbCr && colorspace != TJCS_GRAY) {
     return fail("JPEG: colour space " + std::to_string(colorspace) + " is not YCbCr or grayscale");
   }
-  return vision::jpeg_plane_layout(w, h, subsamp);
+  return jpeg_plane_layout(w, h, subsamp);
 }
 
 Result<void> MjpegDecoder::decode_once(std::span<const std::uint8_t> jpeg, FrameBuffer& out) {
   auto layout = header_once(jpeg);
   if (!layout) return std::unexpected(layout.error());
-  const vision::JpegPlaneLayout& l = *layout;
+  const JpegPlaneLayout& l = *layout;
   const int w = l.width, h = l.height;
   const int cw = l.gray ? (w + 1) / 2 : l.chroma_width;
   const int ch = l.gray ? (h + 1) / 2 : l.chroma_height;
@@ -66,15 +85,8 @@ Result<void> MjpegDecoder::decode_once(std::span<const std::uint8_t> jpeg, Frame
     return fail("JPEG " + std::to_string(w) + "x" + std::to_string(h) + " does not fit the " +
                 std::to_string(out.max_width_px()) + "x" + std::to_string(out.max_height_px()) + " frame buffers");
   }
-  unsigned char* planes[3] = {out.y_data(), out.cb_data(), out.cr_data()};
-  int strides[3] = {out.y_stride(), out.chroma_stride(), out.chroma_stride()};
-  // STOPONWARNING: a truncated or damaged stream is a warning to libjpeg (it pads with grey);
-  // for measurement a half-grey frame is wrong data, so it is an error here.
-  // LIMITSCANS: refuse progressive JPEGs with absurd scan counts (decode time bomb).
-  const int flags = TJFLAG_STOPONWARNING | TJFLAG_LIMITSCANS | TJFLAG_NOREALLOC;
-  if (tjDecompressToYUVPlanes(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), planes, w, strides, h, flags) != 0) {
-    return fail(std::string("JPEG decode: ") + tjGetErrorStr2(handle_));
-  }
+  auto done = decode_into(jpeg, l, PlaneTargets{out.y_data(), out.cb_data(), out.cr_data(), out.y_stride(), out.chroma_stride()});
+  if (!done) return done;
   if (l.gray) {
     for (int y = 0; y < ch; ++y) {
       std::memset(out.cb_data() + y * out.chroma_stride(), 128, static_cast<std::size_t>(cw));

@@ -2,20 +2,28 @@
 
 #include <chrono>
 #include <cmath>
+#include <random>
 #include <thread>
 
+#include "cdpr/calib/camera_file.hpp"
 #include "cdpr/io/frame_files.hpp"
 #include "cdpr/io/grbl_link.hpp"
 #include "cdpr/io/v4l2_camera.hpp"
 #include "cdpr/sim/grbl_sim.hpp"
 #include "cdpr/sim/sim_robot.hpp"
-#include "cdpr/vision/camera_intrinsics.hpp"
 #include "daemon_impl.hpp"
 #include "sim_camera_wiring.hpp"
 
 namespace cdpr::runtime {
 
 namespace {
+
+// 63 random bits from the kernel (std::random_device reads getrandom/urandom), never 0.
+std::int64_t new_instance_id() {
+  std::random_device rd;
+  const std::uint64_t v = (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+  return static_cast<std::int64_t>(v >> 1) | 1;
+}
 
 constexpr const char* kAxisOrder = "XYZABCUVW";
 
@@ -68,7 +76,7 @@ Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
 }
 
 Daemon::Impl::Impl(const Config& c, const DaemonOptions& o)
-    : cfg(c), options(o), control_stats(1.0 / c.control.loop_rate_hz) {}
+    : cfg(c), options(o), instance_id(new_instance_id()), control_stats(1.0 / c.control.loop_rate_hz) {}
 
 Daemon::Impl::~Impl() = default;
 
@@ -124,7 +132,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
 
   std::optional<vision::CameraIntrinsics> intrinsics;
   if (!cfg.camera.intrinsics_file.empty()) {
-    auto in = vision::load_camera_intrinsics(cfg.camera.intrinsics_file);
+    auto in = calib::load_camera_intrinsics(cfg.camera.intrinsics_file);
     if (!in) return fail(in.error().message);
     intrinsics = *in;
   }

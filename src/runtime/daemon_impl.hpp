@@ -55,6 +55,9 @@ struct Daemon::Impl {
 
   Config cfg;
   DaemonOptions options;
+  /// Random per start, > 0, in every state, ack and health message: clients tell this daemon
+  /// from a second one or from its own restart.
+  const std::int64_t instance_id;
   std::optional<RobotModel> model;
 
   // Simulated robot (board.port: sim).

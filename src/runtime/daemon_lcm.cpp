@@ -157,7 +157,9 @@ void Daemon::Impl::run_lcm() {
   RecentCommands recent;
   std::uint64_t malformed = 0;
   auto publish_ack = [&](const AckSample& a) {
-    if (auto r = publish_message(*bus, "CDPR_COMMAND_ACK", to_message(a), scratch); !r) {
+    cdpr::command_ack_t m = to_message(a);
+    m.instance_id = instance_id;
+    if (auto r = publish_message(*bus, "CDPR_COMMAND_ACK", m, scratch); !r) {
       std::fprintf(stderr, "cdpr-servod: LCM publish failed: %s\n", r.error().message.c_str());
     }
   };
@@ -178,7 +180,7 @@ void Daemon::Impl::run_lcm() {
     auto cmd = parse_command(msg->id, msg->name, msg->args, msg->text);
     AckSample refusal;
     refusal.id = msg->id;
-    refusal.name = msg->name;
+    refusal.name = msg->name.substr(0, 64);  // untrusted: the ack echoes a bounded name
     refusal.done = true;
     if (!cmd) {
       refusal.reason = cmd.error().message;
@@ -214,6 +216,7 @@ void Daemon::Impl::run_lcm() {
     }
     while (states.try_pop(state)) {
       fill(state_msg, state, to_string(state.mode));
+      state_msg.instance_id = instance_id;
       (void)publish_message(*bus, "CDPR_STATE", state_msg, scratch);
     }
     while (landmarks.try_pop(lm)) {
@@ -229,6 +232,7 @@ void Daemon::Impl::run_lcm() {
       if (next_health_ns < t0) next_health_ns = t0 + 1'000'000'000;
       cdpr::health_t h;
       h.utime = t0 / 1000;
+      h.instance_id = instance_id;
       const std::uint64_t captured = frames_captured.load(), processed = frames_processed.load();
       h.frame_rate_hz = static_cast<double>(captured - last_captured) / dt;
       h.processed_rate_hz = static_cast<double>(processed - last_processed) / dt;

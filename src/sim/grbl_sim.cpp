@@ -564,7 +564,16 @@ struct GrblSim::State {
     }
   }
 
+  // Booting: nothing is read, so whatever the host sends waits in the pty until the banner.
+  void boot() {
+    const double until = now_s() + opt.boot_s;
+    while (!quit.load() && now_s() < until) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    std::lock_guard<std::mutex> lk(mu);
+    welcome();
+  }
+
   void loop() {
+    if (opt.boot_s > 0) boot();
     last_step_s = now_s();
     std::array<char, 512> buf;
     while (!quit.load()) {

@@ -92,6 +92,15 @@ TEST(Config, SyntaxErrorAndMissingFile) {
   }
 }
 
+TEST(Config, DirectoryIsNamedNotARawStreamError) {
+  try {
+    load_config("/tmp");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "/tmp: is a directory, not a config file");
+  }
+}
+
 TEST(Config, CalibrationFileOverridesRobotAndDrives) {
   const std::string dir = testing::TempDir();
   {

@@ -10,6 +10,7 @@
 #include <cdpr/landmarks_t.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <functional>
 #include <set>
 #include <string>
@@ -28,6 +29,7 @@ class SimBus final : public Bus {
   }
   Result<void> subscribe(const std::string& re, BusHandler h) override { return mem.subscribe(re, std::move(h)); }
   Result<int> handle(double timeout_s) override {
+    if (on_wait) on_wait();
     auto n = mem.handle(timeout_s);
     // At least 1 us, as a real wait would: a sub-ulp step would never reach a deadline.
     if (n && *n == 0) now_s += std::max(timeout_s, 1e-6);
@@ -36,6 +38,7 @@ class SimBus final : public Bus {
   }
   const std::string& url() const override { return mem.url(); }
   MemoryBus mem;
+  std::function<void()> on_wait;  // runs at every wait: a daemon that publishes as time passes
 };
 
 // The daemon side: sees every command_t and answers through `react`.
@@ -53,8 +56,10 @@ struct FakeDaemon {
       if (react) react(*this, *c);
     }));
   }
+  std::int64_t instance = 0x5eed;  // the daemon's instance id in its acks and states
   void ack(std::int64_t id, bool accepted, bool done, bool ok, std::string reason = "", std::vector<double> err = {}) {
     cdpr::command_ack_t a{};
+    a.instance_id = instance;
     a.id = id;
     a.name = "x";
     a.accepted = accepted;
@@ -78,6 +83,7 @@ struct FakeDaemon {
   }
   void state(double px, double py) {
     cdpr::state_t s{};
+    s.instance_id = instance;
     s.mode = "moving";
     s.planned = {px, py};
     ASSERT_TRUE(publish_message(bus, kStateChannel, s, scratch));
@@ -208,6 +214,82 @@ TEST(CommandClient, AcceptedButNeverDoneTimesOut) {
   EXPECT_EQ(exit_status(r->outcome), 3);
   EXPECT_TRUE(r->accepted);
   EXPECT_FALSE(r->done);
+}
+
+TEST(CommandClient, DaemonThatStopsPublishingIsLostWithinTwoSeconds) {
+  Fixture f;
+  f.daemon.react = [](FakeDaemon& d, const cdpr::command_t& c) { d.ack(c.id, true, false, false); };
+  CommandWaitOptions o;
+  o.wait_done = true;  // done_timeout_s stays 600 s: the silence must end the wait, not the timeout
+  auto r = f.client->send(request("circle", {470, 450, 50}), o);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->outcome, CommandOutcome::daemon_lost);
+  EXPECT_EQ(exit_status(r->outcome), 3);
+  EXPECT_GT(r->elapsed_s, 2.0);
+  EXPECT_LT(r->elapsed_s, 2.3);
+  EXPECT_NE(r->reason.find("stopped publishing"), std::string::npos) << r->reason;
+}
+
+TEST(CommandClient, StatesFromTheAcceptingDaemonKeepTheWaitGoing) {
+  Fixture f;
+  std::int64_t id = 0;
+  f.daemon.react = [&](FakeDaemon& d, const cdpr::command_t& c) {
+    id = c.id;
+    d.ack(c.id, true, false, false);
+  };
+  f.bus.on_wait = [&] {
+    if (id == 0) return;
+    if (f.bus.now_s < 6.0) return f.daemon.state(470, 450);  // 6 s of a long command
+    f.daemon.ack(id, true, true, true);
+    id = 0;
+  };
+  CommandWaitOptions o;
+  o.wait_done = true;
+  auto r = f.client->send(request("circle", {470, 450, 50}), o);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->outcome, CommandOutcome::succeeded) << r->reason;
+  EXPECT_GT(r->elapsed_s, 5.9);
+}
+
+TEST(CommandClient, RestartedDaemonIsNoticedByItsNewInstanceId) {
+  Fixture f;
+  bool accepted = false;
+  f.daemon.react = [&](FakeDaemon& d, const cdpr::command_t& c) {
+    d.ack(c.id, true, false, false);
+    accepted = true;
+  };
+  f.bus.on_wait = [&] {
+    if (!accepted) return;
+    f.daemon.instance = f.bus.now_s < 1.0 ? 0x5eed : 0xbeef;  // restarted after 1 s, still publishing
+    f.daemon.state(470, 450);
+  };
+  CommandWaitOptions o;
+  o.wait_done = true;
+  auto r = f.client->send(request("circle", {470, 450, 50}), o);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->outcome, CommandOutcome::daemon_lost);
+  EXPECT_LT(r->elapsed_s, 1.3);
+  EXPECT_NE(r->reason.find("restarted"), std::string::npos) << r->reason;
+  EXPECT_NE(r->reason.find("beef"), std::string::npos) << r->reason;
+}
+
+TEST(CommandClient, CancelEndsTheWait) {
+  Fixture f;
+  std::atomic<bool> cancel{false};
+  f.daemon.react = [](FakeDaemon& d, const cdpr::command_t& c) { d.ack(c.id, true, false, false); };
+  f.bus.on_wait = [&] {
+    f.daemon.state(470, 450);
+    if (f.bus.now_s > 0.5) cancel = true;
+  };
+  CommandWaitOptions o;
+  o.wait_done = true;
+  o.cancel = &cancel;
+  auto r = f.client->send(request("circle", {470, 450, 50}), o);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->outcome, CommandOutcome::interrupted);
+  EXPECT_EQ(exit_status(r->outcome), 1);
+  EXPECT_TRUE(r->accepted);
+  EXPECT_LT(r->elapsed_s, 0.8);
 }
 
 TEST(CommandClient, RecordsLandmarksBetweenAcceptAndDoneWithTheLatestPlan) {

@@ -225,6 +225,30 @@ TEST(GrblStartup, AlarmAtStartIsUnlockedOnlyWhenAsked) {
   }
 }
 
+// A board powered up just before the port opened: its boot banner comes first, and the soft
+// reset sent during boot is handled afterwards with a second banner. Neither is a fault.
+TEST(GrblStartup, BoardStillBootingGivesTwoBannersAndStillConnects) {
+  for (double boot_s : {0.05, 0.4, 1.2}) {
+    Config cfg = fast_config();
+    RobotModel m = model_of(cfg);
+    GrblSimOptions o = sim_options(cfg, m, false);
+    o.boot_s = boot_s;
+    auto sim = GrblSim::start(o);
+    ASSERT_TRUE(sim);
+    cfg.board.port = (*sim)->port_path();
+    auto link = GrblLink::connect(cfg.board, cfg.control);
+    ASSERT_TRUE(link) << "boot " << boot_s << " s: " << link.error().message;
+    EXPECT_EQ((*sim)->stats().resets, 1u) << "the reset sent during boot gives the second banner";
+    for (int i = 0; i < 100; ++i) {
+      (*link)->poll();
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    EXPECT_EQ((*link)->snapshot().fault, LinkFault::none) << (*link)->snapshot().fault_reason;
+    auto g = (*link)->command("$G");
+    EXPECT_TRUE(g) << (g ? "" : g.error().message);
+  }
+}
+
 TEST(GrblLinkStatus, WorkPositionPlusOffsetGivesMachinePosition) {
   Config cfg = fast_config();
   RobotModel m = model_of(cfg);

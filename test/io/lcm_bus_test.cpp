@@ -90,6 +90,7 @@ TEST(LcmMessages, MalformedMessagesAreErrorsNotCrashes) {
   auto wrong = decode_message<cdpr::command_t>(encode(sample_state()));
   ASSERT_FALSE(wrong);
   EXPECT_NE(wrong.error().message.find("command_t"), std::string::npos);
+  EXPECT_NE(wrong.error().message.find("wrong message type"), std::string::npos) << wrong.error().message;
   // Trailing bytes.
   auto longer = good;
   longer.push_back(0);
@@ -108,8 +109,8 @@ TEST(LcmMessages, MalformedMessagesAreErrorsNotCrashes) {
     EXPECT_NE(r.error().message.find("malformed"), std::string::npos);
   }
   // Corrupt string lengths (0, negative, too long).
-  const auto ack = encode(cdpr::command_ack_t{1, 2, "home", true, false, false, "x", 0, {}});
-  const std::size_t name_at = 8 + 8 + 8;
+  const auto ack = encode(cdpr::command_ack_t{1, 0x5eed, 2, "home", true, false, false, "x", 0, {}});
+  const std::size_t name_at = 8 + 8 + 8 + 8;  // hash, utime, instance_id, id
   for (std::uint32_t bad : {0u, 0xfffffffbu, 0x7fffffffu}) {
     auto m = ack;
     for (int i = 0; i < 4; ++i) m[name_at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(bad >> (24 - 8 * i));
@@ -162,7 +163,7 @@ void expect_count_checked(const Msg& good_msg, std::size_t count_from_end, const
 }
 
 TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
-  cdpr::command_ack_t ack{5, 6, "home", true, true, true, "", 3, {0.5, 0.2, 0.05}};
+  cdpr::command_ack_t ack{5, 0x5eed, 6, "home", true, true, true, "", 3, {0.5, 0.2, 0.05}};
   expect_count_checked(ack, 3 * 8, "command_ack_t");
 
   const cdpr::state_t st = sample_state();  // 4 cables; after the count: 3 arrays, reported_valid, loop_time_s
@@ -204,7 +205,7 @@ TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
 }
 
 TEST(LcmMessages, EmptyArraysAndLongValidArraysDecode) {
-  cdpr::command_ack_t ack{5, 6, "stop", true, true, true, "", 0, {}};
+  cdpr::command_ack_t ack{5, 0x5eed, 6, "stop", true, true, true, "", 0, {}};
   ASSERT_TRUE(decode_message<cdpr::command_ack_t>(encode(ack)));
   ack.error_count = 1000;
   ack.error_mm.assign(1000, 0.25);

@@ -17,7 +17,7 @@
 #include "cdpr/io/frame_pool.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 #include "io/frame_test_support.hpp"
 
 namespace cdpr::io {
@@ -48,7 +48,7 @@ TEST(OddSize, EverySubsamplingFitsItsPlanesInBothDecoders) {
       FrameBuffer frame(w, h);  // exactly the image: the worst case for the padding
       auto r = dec.decode(jpeg, frame);
       ASSERT_TRUE(r) << r.error().message;
-      auto p = vision::decode_jpeg_planes(jpeg);
+      auto p = decode_jpeg_planes(jpeg);
       ASSERT_TRUE(p) << p.error().message;
       const YCbCrView a = frame.view(), b = p->view();
       const int cw = (w + s.cw_div - 1) / s.cw_div, ch = (h + s.ch_div - 1) / s.ch_div;
@@ -70,7 +70,7 @@ TEST(OddSize, EverySubsamplingFitsItsPlanesInBothDecoders) {
     auto r = dec.decode(j411, frame);
     ASSERT_FALSE(r);
     EXPECT_NE(r.error().message.find("4:1:1"), std::string::npos) << r.error().message;
-    auto p = vision::decode_jpeg_planes(j411);
+    auto p = decode_jpeg_planes(j411);
     ASSERT_FALSE(p);
     EXPECT_NE(p.error().message.find("4:1:1"), std::string::npos) << p.error().message;
   }
@@ -133,7 +133,7 @@ TEST(OddSize, CroppedLandmarkFrameMeasuresTheSamePositions) {
       ASSERT_TRUE(dec.decode(jb, fb));
       const double daemon = max_diff(det_full.detect(fa.view()), det_crop.detect(fb.view()));
       EXPECT_LE(daemon, 0.01) << "daemon decoder";
-      auto pa = vision::decode_jpeg_planes(ja), pb = vision::decode_jpeg_planes(jb);
+      auto pa = decode_jpeg_planes(ja), pb = decode_jpeg_planes(jb);
       ASSERT_TRUE(pa && pb);
       const double vis = max_diff(det_full.detect(pa->view()), det_crop.detect(pb->view()));
       EXPECT_LE(vis, 0.01) << "vision decoder";

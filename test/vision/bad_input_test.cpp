@@ -5,7 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 #include "synth.hpp"
 
 namespace cdpr::vision {
@@ -24,9 +24,9 @@ bool one_line(const std::string& s) { return !s.empty() && s.find('\n') == std::
 
 TEST(BadInput, TruncatedJpegIsAnError) {
   auto bytes = jpeg_of_scene();
-  ASSERT_TRUE(decode_jpeg_planes(bytes));
+  ASSERT_TRUE(io::decode_jpeg_planes(bytes));
   bytes.resize(bytes.size() / 2);
-  auto r = decode_jpeg_planes(bytes);
+  auto r = io::decode_jpeg_planes(bytes);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("truncated"), std::string::npos) << r.error().message;
   EXPECT_TRUE(one_line(r.error().message));
@@ -36,15 +36,15 @@ TEST(BadInput, CorruptJpegIsAnError) {
   auto bytes = jpeg_of_scene();
   // Garbage over the frame header and the entropy-coded data.
   for (std::size_t i = 20; i < bytes.size() - 2; i += 7) bytes[i] = static_cast<std::uint8_t>(bytes[i] ^ 0x5A);
-  auto r = decode_jpeg_planes(bytes);
+  auto r = io::decode_jpeg_planes(bytes);
   ASSERT_FALSE(r);
   EXPECT_TRUE(one_line(r.error().message));
   const std::vector<std::uint8_t> not_jpeg{'G', 'I', 'F', '8', '9', 'a'};
-  auto n = decode_jpeg_planes(not_jpeg);
+  auto n = io::decode_jpeg_planes(not_jpeg);
   ASSERT_FALSE(n);
   EXPECT_NE(n.error().message.find("not a JPEG"), std::string::npos);
-  EXPECT_FALSE(decode_jpeg_planes({}));
-  EXPECT_FALSE(read_jpeg_planes("/nonexistent/frame.jpg"));
+  EXPECT_FALSE(io::decode_jpeg_planes({}));
+  EXPECT_FALSE(io::read_jpeg_planes("/nonexistent/frame.jpg"));
 }
 
 TEST(BadInput, ZeroSizeAndWrongChannels) {

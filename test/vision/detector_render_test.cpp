@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "cdpr/calib/camera_file.hpp"
 #include "cdpr/core/config.hpp"
 #include "cdpr/sim/scene.hpp"
 #include "cdpr/sim/scene_frameset.hpp"
@@ -40,7 +41,7 @@ TEST_P(RenderedCategory, SubPixelCornersAndMillimetres) {
     const Config cfg = parse_config(sim::category_config_yaml(c.category, *spec), std::string(c.category) + ".yaml", dir);
     std::optional<CameraIntrinsics> cam;
     if (!cfg.camera.intrinsics_file.empty()) {
-      auto k = load_camera_intrinsics(cfg.camera.intrinsics_file);
+      auto k = calib::load_camera_intrinsics(cfg.camera.intrinsics_file);
       ASSERT_TRUE(k) << k.error().message;
       cam = *k;
     }

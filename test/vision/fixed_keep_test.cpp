@@ -14,9 +14,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cdpr/core/config.hpp"
-#include "cdpr/vision/camera_intrinsics.hpp"
+#include "cdpr/calib/camera_file.hpp"
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 #include "synth.hpp"
 
 namespace cdpr::vision {
@@ -28,7 +28,7 @@ LandmarkDetector make_detector(const std::string& config_name) {
   const Config cfg = load_config(kFrames + "/" + config_name);
   std::optional<CameraIntrinsics> cam;
   if (!cfg.camera.intrinsics_file.empty()) {
-    auto c = load_camera_intrinsics(cfg.camera.intrinsics_file);
+    auto c = calib::load_camera_intrinsics(cfg.camera.intrinsics_file);
     if (!c) throw std::runtime_error(c.error().message);
     cam = *c;
   }
@@ -39,16 +39,16 @@ LandmarkDetector make_detector(const std::string& config_name) {
   return std::move(*d);
 }
 
-JpegPlanes load_planes(const std::string& image) {
-  auto p = read_jpeg_planes(kFrames + "/" + image);
+io::JpegPlanes load_planes(const std::string& image) {
+  auto p = io::read_jpeg_planes(kFrames + "/" + image);
   if (!p) throw std::runtime_error(p.error().message);
   return std::move(*p);
 }
 
 // The frame moved by (dx, dy) luma px (even, so 4:2:0 chroma moves by whole samples): the image
 // a camera sees after a bump, edge pixels repeated.
-JpegPlanes shifted(const JpegPlanes& in, int dx, int dy) {
-  JpegPlanes out = in;
+io::JpegPlanes shifted(const io::JpegPlanes& in, int dx, int dy) {
+  io::JpegPlanes out = in;
   auto move = [](const std::vector<std::uint8_t>& src, std::vector<std::uint8_t>& dst, int w, int h, int sx, int sy) {
     for (int y = 0; y < h; ++y) {
       const int ys = std::clamp(y - sy, 0, h - 1);
@@ -87,8 +87,8 @@ class CameraBump : public ::testing::TestWithParam<std::array<int, 2>> {};
 TEST_P(CameraBump, IsNoticedAndRefittedWithinOneFrame) {
   const int dx = GetParam()[0], dy = GetParam()[1];
   LandmarkDetector det = make_detector("clean.yaml");
-  const JpegPlanes still = load_planes("clean_00.jpg");
-  const JpegPlanes bumped = shifted(still, dx, dy);
+  const io::JpegPlanes still = load_planes("clean_00.jpg");
+  const io::JpegPlanes bumped = shifted(still, dx, dy);
 
   const DetectionResult first = det.detect(still.view());
   ASSERT_TRUE(first.ok) << first.error;
@@ -139,7 +139,7 @@ TEST(KeptFixedLandmarks, RefittedEveryConfiguredNumberOfFrames) {
   cfg.vision.fixed_refit_frames = 4;
   auto det = LandmarkDetector::create(cfg.vision);
   ASSERT_TRUE(det);
-  const JpegPlanes still = load_planes("clean_00.jpg");
+  const io::JpegPlanes still = load_planes("clean_00.jpg");
   for (int i = 0; i < 17; ++i) ASSERT_TRUE(det->detect(still.view()).ok);
   // 16 tracked frames, two landmarks, each refitted every 4th frame (staggered phases).
   EXPECT_GE(det->fixed_refits(), 6);
@@ -224,7 +224,7 @@ TEST(KeptFixedLandmarks, RecordedSequencesMeetTheAccuracyBounds) {
     int nc = 0, kept_calls = 0;
     std::vector<double> errs;
     for (const Record& rec : recs) {
-      const JpegPlanes planes = load_planes(rec.image);
+      const io::JpegPlanes planes = load_planes(rec.image);
       std::vector<std::array<Point2, 4>> fixed_first;
       for (int call = 0; call < 3; ++call) {
         SCOPED_TRACE(rec.image + " call " + std::to_string(call));

@@ -4,9 +4,9 @@
 
 #include <cstdio>
 
-#include "cdpr/vision/frame_eval.hpp"
+#include "cdpr/eval/frame_eval.hpp"
 
-namespace cdpr::vision {
+namespace cdpr::eval {
 namespace {
 
 // Bounds per category: the (corners 0.12 px at q85; effector median 0.08 / max 0.2 mm
@@ -85,4 +85,4 @@ TEST(FramesAccuracy, TrackedFramesMeetTheSameBounds) {
 }
 
 }  // namespace
-}  // namespace cdpr::vision
+}  // namespace cdpr::eval

@@ -22,7 +22,7 @@
 
 #include "cdpr/sim/random_scene.hpp"
 #include "cdpr/vision/detector.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 
 namespace cdpr::vision {
 namespace {
@@ -134,7 +134,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       // The scene's own JPEG (its quality, encoder and subsampling) through the daemon's decoder.
       auto jpeg = sim::encode_jpeg(frame->image, scene.jpeg);
       ASSERT_TRUE(jpeg) << jpeg.error().message;
-      auto planes = decode_jpeg_planes(*jpeg);
+      auto planes = io::decode_jpeg_planes(*jpeg);
       ASSERT_TRUE(planes) << what;
       const DetectionResult& r_own = det->detect(planes->view());
       const FrameScore own = score(r_own, frame->truth, scene.effector_mm);
@@ -153,7 +153,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       q85.quality = 85;
       auto jpeg85 = sim::encode_jpeg(frame->image, q85);
       ASSERT_TRUE(jpeg85) << what;
-      auto planes85 = decode_jpeg_planes(*jpeg85);
+      auto planes85 = io::decode_jpeg_planes(*jpeg85);
       ASSERT_TRUE(planes85) << what;
       const FrameScore s85 = score(det->detect(planes85->view()), frame->truth, scene.effector_mm);
       if (s85.all_found) st.corner_q85.push_back(s85.corner_rms_px);

@@ -14,6 +14,7 @@
 // Threads: a CommandClient and its Bus belong to one thread; handlers run inside send()/listen().
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -56,6 +57,11 @@ struct CommandWaitOptions {
   double retransmit_s = 0.3;      ///< resend (same id) while no acknowledgement has come
   bool wait_done = false;         ///< also wait for the done ack
   double done_timeout_s = 600.0;  ///< for the done ack, from the accept ack
+  /// While waiting for the done ack: the daemon is gone when no CDPR_STATE came for this long
+  /// (it publishes every control step), or restarted when the state's instance id changed.
+  double daemon_silence_s = 2.0;
+  /// Set by another thread or a signal handler: stop waiting (outcome interrupted).
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 enum class CommandOutcome {
@@ -65,9 +71,12 @@ enum class CommandOutcome {
   failed,         ///< done ack: did not finish as asked
   no_ack,         ///< no acknowledgement within ack_timeout_s
   no_completion,  ///< accepted, but no done ack within done_timeout_s
+  daemon_lost,    ///< accepted, then the daemon stopped publishing or restarted
+  interrupted,    ///< the wait was cancelled (CommandWaitOptions::cancel)
 };
 const char* to_string(CommandOutcome o);
-/// `cdpr ctl`'s exit status: 0 accepted / succeeded, 1 refused / failed, 3 timed out.
+/// `cdpr ctl`'s exit status: 0 accepted / succeeded, 1 refused / failed / interrupted, 3 timed
+/// out or the daemon lost.
 int exit_status(CommandOutcome o);
 
 /// What the last acknowledgement said (or, on a timeout, what was known).

@@ -100,6 +100,8 @@ class GrblLink final : public MotionLink {
   void update_snapshot();
   Result<void> push_line(std::string_view line, bool wait_idle);
   Result<std::vector<std::string>> command_raw(std::string_view line, double timeout_s);
+  /// command() after the banners stopped (bring-up): a reset that flushed the line is retried.
+  Result<std::vector<std::string>> settled_command(std::string_view line, double timeout_s);
   Result<void> startup();
   double now_s() const;
 
@@ -126,7 +128,10 @@ class GrblLink final : public MotionLink {
   std::uint64_t status_count_at_stop_ = 0;
   // Protocol state.
   bool expect_welcome_ = false;   ///< we reset the board; its welcome line is due
-  bool in_startup_ = false;       ///< connect(): waiting for the first welcome (maybe a bootloader)
+  bool in_startup_ = false;       ///< connect(): bring-up, where any number of banners is fine
+  std::uint64_t banners_ = 0;     ///< welcome lines seen (a reset flushes whatever was pending)
+  double last_banner_s_ = -1;     ///< when the latest one came
+  bool settling_ = false;         ///< bring-up: waiting until no banner has come for a while
   bool need_preamble_ = true;     ///< G21 G90 before the next move (after start-up and each reset)
   bool holding_ = false;
   enum class StopPhase { none, hold_sent, reset_sent } stop_phase_ = StopPhase::none;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <exception>
 #include <functional>
 #include <memory>
@@ -95,6 +96,17 @@ template <class Msg>
 Result<Msg> decode_message(std::span<const std::uint8_t> data) {
   const std::string type = Msg::getTypeName();
   if (data.size() > static_cast<std::size_t>(0x7fffffff)) return fail("LCM " + type + ": message too large");
+  // Every LCM message starts with its type's 64-bit fingerprint (big-endian): a different one is
+  // another type on this channel (another program, or another version of these types).
+  if (data.size() < 8) return fail("LCM " + type + ": " + std::to_string(data.size()) + " bytes is too short for a message");
+  std::uint64_t fingerprint = 0;
+  for (std::size_t i = 0; i < 8; ++i) fingerprint = (fingerprint << 8) | data[i];
+  if (fingerprint != static_cast<std::uint64_t>(Msg::getHash())) {
+    char hex[80];
+    std::snprintf(hex, sizeof hex, "fingerprint %016llx, expected %016llx",
+                  static_cast<unsigned long long>(fingerprint), static_cast<unsigned long long>(Msg::getHash()));
+    return fail("LCM " + type + ": wrong message type (" + hex + "; another type or another version on this channel)");
+  }
   if (!lcm_detail::counts_plausible(type, data)) return fail("LCM " + type + ": malformed message (bad array count)");
   Msg msg;
   int n = -1;

@@ -3,8 +3,9 @@
 // (libjpeg warnings are treated as errors), never a crash. Keeps the JPEG's own subsampling
 // (4:2:0, 4:2:2, 4:4:0, 4:4:4); grayscale gets neutral 4:2:0 chroma; 4:1:1, CMYK and YCCK are
 // errors that say so. Frames of any size up to the buffer's capacity, odd sizes included (the
-// buffers have room for the decoder's padding, see vision::jpeg_plane_layout).
-// The daemon (camera, frame files) and `cdpr detect` decode with this one class.
+// buffers have room for the decoder's padding, see jpeg_plane_layout in jpeg_planes.hpp).
+// The daemon (camera, frame files), `cdpr detect` and decode_jpeg_planes (jpeg_planes.hpp) all
+// decode with this one class.
 // Threads: one decoder per thread (it owns a turbojpeg handle).
 #pragma once
 
@@ -13,7 +14,7 @@
 
 #include "cdpr/core/result.hpp"
 #include "cdpr/io/frame_pool.hpp"
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 
 namespace cdpr::io {
 
@@ -27,12 +28,15 @@ class MjpegDecoder {
   /// The plane sizes decode() would produce, from the JPEG header alone (no pixels decoded);
   /// an error for what decode() refuses regardless of the buffer (not a JPEG, colour space,
   /// subsampling, too large).
-  Result<vision::JpegPlaneLayout> read_header(std::span<const std::uint8_t> jpeg);
+  Result<JpegPlaneLayout> read_header(std::span<const std::uint8_t> jpeg);
   /// Decodes one JPEG image into `out` (size set from the JPEG header).
   Result<void> decode(std::span<const std::uint8_t> jpeg, FrameBuffer& out);
+  /// Decodes into caller-owned planes laid out as `layout` (from read_header on the same bytes)
+  /// says: each plane holds its padded rows at the given stride. Grayscale fills no chroma.
+  Result<void> decode_into(std::span<const std::uint8_t> jpeg, const JpegPlaneLayout& layout, const PlaneTargets& out);
 
  private:
-  Result<vision::JpegPlaneLayout> header_once(std::span<const std::uint8_t> jpeg);
+  Result<JpegPlaneLayout> header_once(std::span<const std::uint8_t> jpeg);
   Result<void> decode_once(std::span<const std::uint8_t> jpeg, FrameBuffer& out);
   void reset_handle();
   void* handle_;  // tjhandle; turbojpeg.h stays out of this header

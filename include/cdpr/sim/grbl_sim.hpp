@@ -39,6 +39,10 @@ struct GrblSimOptions {
   std::vector<std::pair<int, double>> settings;
   SimAxes work_offset_mm{};  ///< WCO reported with WPos ($10 bit 0 clear)
   double garbage_line_rate = 0.0;  ///< per reply line: also send a line of noise bytes
+  /// > 0: the board is still booting when the port opens: for this long it reads nothing (bytes
+  /// wait in the serial buffer), then prints its banner unasked and handles what waited (a soft
+  /// reset sent during boot gives a second banner), as real grblHAL does after power-up.
+  double boot_s = 0.0;
   std::uint64_t seed = 1;
 };
 

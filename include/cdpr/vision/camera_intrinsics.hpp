@@ -1,13 +1,11 @@
-// Camera intrinsics and lens distortion as OpenCV's calibration writes them (FileStorage YAML:
-// camera_matrix, distortion_coefficients, image_width, image_height), and the distortion model
-// itself (k1 k2 p1 p2 [k3 [k4 k5 k6]]) in both directions, in pixels. Loading is start-up code;
-// distort/undistort are pure, allocation-free and callable from any thread.
+// Camera intrinsics and lens distortion as OpenCV's calibration has them, and the distortion
+// model itself (k1 k2 p1 p2 [k3 [k4 k5 k6]]) in both directions, in pixels. The camera file is
+// read by calib/camera_file.hpp. distort/undistort are pure, allocation-free and callable from
+// any thread.
 #pragma once
 
 #include <array>
-#include <string>
 
-#include "cdpr/core/result.hpp"
 #include "cdpr/vision/detection.hpp"
 
 namespace cdpr::vision {
@@ -26,9 +24,5 @@ struct CameraIntrinsics {
   Point2 normalized(Point2 px) const { return {(px.x - cx) / fx, (px.y - cy) / fy}; }
   bool has_distortion() const;
 };
-
-/// Reads an OpenCV YAML/XML camera file; a missing file, missing key or bad value is an error
-/// naming the file. Thin-prism and tilt coefficients (more than 8) are refused.
-Result<CameraIntrinsics> load_camera_intrinsics(const std::string& path);
 
 }  // namespace cdpr::vision

@@ -10,7 +10,7 @@
 
 #include "cdpr/core/result.hpp"
 
-namespace cdpr::vision {
+namespace cdpr::eval {
 
 struct FrameEval {
   std::string image, category, mode;
@@ -49,4 +49,4 @@ Result<std::vector<CategoryStats>> evaluate_frame_set(const std::string& truth_p
 /// The per-category table in Markdown.
 std::string markdown_table(const std::vector<CategoryStats>& stats);
 
-}  // namespace cdpr::vision
+}  // namespace cdpr::eval

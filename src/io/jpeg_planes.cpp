@@ -1,12 +1,13 @@
-#include "cdpr/vision/jpeg_planes.hpp"
+#include "cdpr/io/jpeg_planes.hpp"
 
 #include <fstream>
 #include <iterator>
-#include <memory>
 
 #include <turbojpeg.h>
 
-namespace cdpr::vision {
+#include "cdpr/io/mjpeg_decoder.hpp"
+
+namespace cdpr::io {
 
 namespace {
 
@@ -67,32 +68,14 @@ YCbCrView JpegPlanes::view() const {
 }
 
 Result<JpegPlanes> decode_jpeg_planes(std::span<const std::uint8_t> bytes) {
-  if (bytes.size() < 4 || bytes[0] != 0xFF || bytes[1] != 0xD8) return fail("not a JPEG (no SOI marker)");
-  if (bytes.size() > 0x7fffffffu) return fail("JPEG larger than 2 GB");
-  std::unique_ptr<void, int (*)(tjhandle)> tj(tjInitDecompress(), tjDestroy);
-  if (!tj) return fail("cannot initialise the JPEG decoder");
-  int w = 0, h = 0, subsamp = 0, colorspace = 0;
-  auto* src = const_cast<unsigned char*>(bytes.data());  // turbojpeg's API is not const-correct
-  const auto len = static_cast<unsigned long>(bytes.size());
-  if (tjDecompressHeader3(tj.get(), src, len, &w, &h, &subsamp, &colorspace) != 0) {
-    return fail(std::string("corrupt JPEG header: ") + tjGetErrorStr2(tj.get()));
-  }
-  // libjpeg-turbo 2.1 can accept a header cut short and leave the fields unset.
-  if (w <= 0 || h <= 0 || colorspace < 0) return fail("JPEG header: truncated or corrupt");
-  if (colorspace == TJCS_GRAY || subsamp == TJSAMP_GRAY) return fail("grayscale JPEG (the landmarks are found by colour)");
-  if (colorspace != TJCS_YCbCr) {
-    return fail(std::string("JPEG colour space is ") + (colorspace == TJCS_CMYK   ? "CMYK"
-                                                         : colorspace == TJCS_YCCK ? "YCCK"
-                                                         : colorspace == TJCS_RGB  ? "RGB"
-                                                                                   : "unknown") +
-                ", not YCbCr");
-  }
-  auto layout = jpeg_plane_layout(w, h, subsamp);
+  MjpegDecoder decoder;
+  auto layout = decoder.read_header(bytes);
   if (!layout) return std::unexpected(layout.error());
   const JpegPlaneLayout& l = *layout;
+  if (l.gray) return fail("grayscale JPEG (the landmarks are found by colour)");
   JpegPlanes p;
-  p.width = w;
-  p.height = h;
+  p.width = l.width;
+  p.height = l.height;
   p.chroma_width = l.chroma_width;
   p.chroma_height = l.chroma_height;
   p.y_stride = l.padded_width;
@@ -100,13 +83,8 @@ Result<JpegPlanes> decode_jpeg_planes(std::span<const std::uint8_t> bytes) {
   p.y.resize(static_cast<std::size_t>(l.padded_width) * static_cast<std::size_t>(l.padded_height));
   p.cb.resize(static_cast<std::size_t>(l.padded_chroma_width) * static_cast<std::size_t>(l.padded_chroma_height));
   p.cr.resize(p.cb.size());
-  unsigned char* planes[3] = {p.y.data(), p.cb.data(), p.cr.data()};
-  int strides[3] = {p.y_stride, p.chroma_stride, p.chroma_stride};
-  // TJFLAG_STOPONWARNING: a truncated or damaged stream is an error, not a grey-filled frame.
-  // TJFLAG_LIMITSCANS: a progressive JPEG with absurdly many scans is refused (decode time bomb).
-  if (tjDecompressToYUVPlanes(tj.get(), src, len, planes, w, strides, h, TJFLAG_STOPONWARNING | TJFLAG_LIMITSCANS) != 0) {
-    return fail(std::string("corrupt or truncated JPEG: ") + tjGetErrorStr2(tj.get()));
-  }
+  auto done = decoder.decode_into(bytes, l, PlaneTargets{p.y.data(), p.cb.data(), p.cr.data(), p.y_stride, p.chroma_stride});
+  if (!done) return std::unexpected(done.error());
   return p;
 }
 
@@ -119,4 +97,4 @@ Result<JpegPlanes> read_jpeg_planes(const std::string& path) {
   return r;
 }
 
-}  // namespace cdpr::vision
+}  // namespace cdpr::io

@@ -1,0 +1,27 @@
+// Commands are untrusted input (they arrive over LCM): a refusal names what was wrong and never
+// echoes more than a bounded piece of what was sent.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "cdpr/control/controller.hpp"
+
+namespace cdpr {
+namespace {
+
+TEST(CommandParse, UnknownNameIsEchoedAtMost64Characters) {
+  const std::string huge(200'000, 'x');
+  auto r = parse_command(1, huge, {}, "");
+  ASSERT_FALSE(r);
+  const std::string& m = r.error().message;
+  EXPECT_LT(m.size(), 300u) << "the reason must not carry the whole name";
+  EXPECT_NE(m.find(std::string(64, 'x') + "... (200000 bytes)"), std::string::npos) << m.substr(0, 200);
+  EXPECT_EQ(m.find(std::string(65, 'x')), std::string::npos);
+  auto short_name = parse_command(2, "dance", {}, "");
+  ASSERT_FALSE(short_name);
+  EXPECT_NE(short_name.error().message.find("unknown command 'dance'"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cdpr
