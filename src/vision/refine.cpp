@@ -740,9 +740,19 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     // Two measurements of one line, weighted by the signals' reliability (see kLumaWeight).
     const double sa = first.line_sigma_px[k], sb = second.line_sigma_px[k];
     const double ratio = second.contrast[k] / std::max(first.contrast[k], 1e-9);
-    // Inverse-variance weight of luma where the chroma line is as good as its spread says.
+    // How far the luma line lies from the chroma line at the side's middle (on the chroma line).
+    const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
+                   0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
+    const double disagree_px = std::abs(b.nx * m.x + b.ny * m.y - b.c) - std::abs(a.nx * m.x + a.ny * m.y - a.c);
+    // Inverse-variance weight of luma where the chroma line is as good as its spread says: full
+    // resolution chroma. There excess red is the landmark's own signal while luma steps at
+    // everything beside it (bars, shadows, texture): a luma line farther from the chroma line
+    // than 3 sigma of the two is suspect, and weighted down as a Cauchy residual (random scenes,
+    // uncompressed: corner RMS 0.106 -> 0.08 px). Not on coarse chroma, whose own errors are
+    // correlated along the side (JPEG blocks): there the two disagree by ~0.1 px on clean frames.
     const double iv = (sa * sa) / std::max(sb * sb, 1e-12);
-    const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv);
+    const double u = disagree_px / std::max(3 * std::hypot(sa, sb), 1e-9);
+    const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
     const double wa = 1.0, wb = luma_w * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
     if (wb <= 0) continue;  // merged[k] = the chroma line
     double nx = wa * a.nx + wb * b.nx, ny = wa * a.ny + wb * b.ny;
@@ -754,13 +764,9 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     const double ca = nx * foot.x + ny * foot.y;
     const double cb = ca + (b.c - (b.nx * foot.x + b.ny * foot.y));
     merged[k] = {nx, ny, (wa * ca + wb * cb) / (wa + wb)};
-    // Sigma of the weighted mean of two independent estimates.
     // Sigma of the weighted mean of two independent estimates, and their disagreement at the
     // side's middle: two signals that see one edge in different places say that one of them is
     // biased (JPEG ringing, clutter next to the edge), which their spreads do not show.
-    const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
-                   0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
-    const double disagree_px = std::abs(b.nx * m.x + b.ny * m.y - b.c) - std::abs(a.nx * m.x + a.ny * m.y - a.c);
     out.line_sigma_px[k] = std::hypot(std::hypot(wa * sa, wb * sb) / (wa + wb), 0.5 * disagree_px);
   }
   out.luma_profiles = second.side_profiles;
