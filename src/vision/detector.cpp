@@ -543,7 +543,17 @@ struct LandmarkDetector::Impl {
     const double sy = 0.5 * std::hypot(e.line_sigma_px[0], e.line_sigma_px[2]);
     const double dof = std::max(1, 2 * map.n - map.params);
     const double s_corner = std::max(map.rms_px * std::sqrt(2.0 * map.n / dof), 0.02);
-    const double s_t = s_corner / std::sqrt(static_cast<double>(map.n));
+    // The fixed landmarks' centres from their own lines, as the effector's: with two fixed
+    // landmarks the map has as many parameters as their centres have coordinates, so its corner
+    // residuals do not show an error of a centre at all (a side pushed out by its surroundings
+    // moves its landmark's centre by half that). The mean of the nf centres bounds the map's
+    // translation error from below.
+    double v_fix = 0;
+    for (std::size_t i = 0; i < nf; ++i) {
+      for (const double ls : track_fit[i].line_sigma_px) v_fix += 0.125 * ls * ls;
+    }
+    const double s_fix = std::sqrt(v_fix) / static_cast<double>(nf);
+    const double s_t = std::max(s_corner / std::sqrt(static_cast<double>(map.n)), s_fix);
     const double d = std::hypot(e.center_ideal.x - map.centroid_px.x, e.center_ideal.y - map.centroid_px.y);
     const double s_rot = s_t * d / map.spread_px;
     result.scale_px_per_mm = map.scale_px_per_mm;

@@ -31,7 +31,7 @@ constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
 // Ratio of chroma's to luma's edge slope from which chroma counts as full resolution (ramp).
 constexpr double kSharpCoarse = 0.92, kSharpFull = 0.97;
 constexpr int kMinInliers = 8;
-constexpr double kErrorCorrelationPx = 8.0;  // a JPEG block
+constexpr double kErrorCorrelationPx = 8.0;  // a JPEG block, samples of the signal's grid
 // Edge points spread wider than this (robust sigma, px) about a side's line may be two edges.
 constexpr double kSplitSigmaPx = 0.3;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
@@ -643,8 +643,10 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     }
     out.side_rms_px[k] = std::sqrt(r2 / inl);
     // Edge errors are correlated over a JPEG block (and a blur's width): the line has about one
-    // independent sample per kErrorCorrelationPx of side, not one per profile.
-    const double independent = std::min(static_cast<double>(inl), L / kErrorCorrelationPx);
+    // independent sample per kErrorCorrelationPx of side, not one per profile. A block is 8
+    // samples of the signal's own grid: 16 image px along a side of 4:2:0 chroma.
+    const double along_grid = std::abs(ux) >= std::abs(uy) ? sig.gsx() : sig.gsy();
+    const double independent = std::min(static_cast<double>(inl), L * along_grid / kErrorCorrelationPx);
     out.line_sigma_px[k] = sigma / std::sqrt(std::max(independent, 1.0));
     sigma_sum += sigma;
   }
