@@ -150,7 +150,8 @@ void add_sim_render_command(CLI::App& app, Context& ctx) {
     write_file(a->out, bytes.data(), bytes.size());
     const std::string category = random ? std::string(sim::condition_name(scene.condition)) : a->category;
     sim::FrameSetEntry e{category, a->index, std::filesystem::path(a->out).filename().string(),
-                         random ? std::string() : a->category + ".yaml", *spec, eff, scene.jpeg.quality};
+                         random ? std::string() : a->category + ".yaml", *spec, eff, scene.jpeg.quality,
+                         std::nullopt, "", ""};
     std::cout << sim::truth_json_line(e, frame->truth) << "\n" << std::flush;
     if (random) {
       const bool tj = scene.jpeg.encoder == sim::JpegOptions::Encoder::turbojpeg;

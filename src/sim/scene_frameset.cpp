@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "cdpr/sim/random_scene.hpp"
 #include "render_layers.hpp"
 
 namespace cdpr::sim {
@@ -41,6 +42,62 @@ std::string num(double v) {
 }
 
 nlohmann::ordered_json px(const Eigen::Vector2d& p) { return nlohmann::ordered_json::array({p.x(), p.y()}); }
+
+// The random category: scene i of condition i mod 8, as the random-scene test judges them, each
+// with its own config (its layout, intrinsics where the condition gives them, the dim threshold).
+void append_random_scenes(std::vector<FrameSetEntry>& out) {
+  const auto& conditions = scene_conditions();
+  for (int i = 0; i < kRandomFrames; ++i) {
+    const SceneCondition c = conditions[static_cast<std::size_t>(i) % conditions.size()];
+    const RandomScene r = random_scene(kRandomSeedBase + static_cast<std::uint64_t>(i), c);
+    char name[64], config[64], camera[64];
+    std::snprintf(name, sizeof name, "%s_%02d.jpg", kRandomCategory, i);
+    std::snprintf(config, sizeof config, "%s_%02d.yaml", kRandomCategory, i);
+    std::snprintf(camera, sizeof camera, "camera_%s_%02d.yml", kRandomCategory, i);
+    out.push_back({kRandomCategory, i, name, config, r.spec, r.effector_mm, r.jpeg.quality, r.jpeg,
+                   std::string(condition_name(c)), r.intrinsics_known ? std::string(camera) : std::string()});
+  }
+}
+
+// A complete cdpr config: `what` names the frames it is for in its first comment line.
+std::string config_yaml(const std::string& what, const SceneSpec& s, int threshold, const std::string& intrinsics) {
+  std::ostringstream o;
+  auto pt = [](const Eigen::Vector2d& p) {
+    std::string r = "[";  // appended piecewise: GCC 12 warns falsely on chained operator+
+    r += num(p.x());
+    r += ", ";
+    r += num(p.y());
+    r += "]";
+    return r;
+  };
+  o << "# cdpr config of " << what << " in this folder (written by cdpr sim record-frames).\n"
+    << "# Same schema as config/default.yaml, which documents every key.\n"
+    << "robot:\n"
+    << "  anchors_mm: [" << pt(s.pulleys_mm[0]) << ", " << pt(s.pulleys_mm[1]) << ", " << pt(s.pulleys_mm[2]) << ", "
+    << pt(s.pulleys_mm[3]) << "]\n"
+    << "  platform_offsets_mm: [[0, 0], [0, 0], [0, 0], [0, 0]]\n"
+    << "  pulley_radius_mm: 0\n"
+    << "  home_mm: [" << num(0.5 * (s.pulleys_mm[0].x() + s.pulleys_mm[1].x())) << ", "
+    << num(0.5 * (s.pulleys_mm[0].y() + s.pulleys_mm[3].y())) << "]\n"
+    << "drives:\n"
+    << "  full_steps_per_rev: 200\n"
+    << "  microsteps: 16\n"
+    << "  gear_ratio: 10\n"
+    << "  drum_diameter_mm: 63.5\n"
+    << "  cable_diameter_mm: 6.0\n"
+    << "vision:\n"
+    << "  excess_red_threshold: " << threshold << "\n"
+    << "  measurement: auto\n"
+    << "  effector: {size_mm: " << num(s.effector_size_mm) << "}\n"
+    << "  effector_plane_offset_mm: " << num(s.effector_plane_offset_mm) << "\n"
+    << "  fixed_landmarks:\n";
+  for (const auto& f : s.fixed_landmarks) {
+    o << "    - {name: " << f.name << ", size_mm: " << num(f.size_mm) << ", center_mm: " << pt(f.center_mm) << "}\n";
+  }
+  o << "camera:\n"
+    << "  intrinsics_file: \"" << intrinsics << "\"\n";
+  return o.str();
+}
 
 }  // namespace
 
@@ -130,9 +187,11 @@ Result<std::vector<FrameSetEntry>> frame_set(int per_category, std::uint64_t see
                                 lo.y() + step.y() * ((cell / 3) + rng.uniform(0.1, 0.9)));
       char name[64];
       std::snprintf(name, sizeof name, "%s_%02d.jpg", category.c_str(), i);
-      out.push_back({category, i, name, category + ".yaml", *spec, pos, category_jpeg_quality(category)});
+      out.push_back({category, i, name, category + ".yaml", *spec, pos, category_jpeg_quality(category), std::nullopt,
+                     "", category_intrinsics_file(category)});
     }
   }
+  append_random_scenes(out);
   return out;
 }
 
@@ -157,44 +216,20 @@ std::string truth_json_line(const FrameSetEntry& e, const SceneTruth& t) {
 }
 
 std::string category_config_yaml(const std::string& category, const SceneSpec& s) {
-  std::ostringstream o;
-  auto pt = [](const Eigen::Vector2d& p) {
-    std::string r = "[";  // appended piecewise: GCC 12 warns falsely on chained operator+
-    r += num(p.x());
-    r += ", ";
-    r += num(p.y());
-    r += "]";
-    return r;
-  };
-  o << "# cdpr config of the '" << category << "' frames in this folder (written by cdpr sim record-frames).\n"
-    << "# Same schema as config/default.yaml, which documents every key.\n"
-    << "robot:\n"
-    << "  anchors_mm: [" << pt(s.pulleys_mm[0]) << ", " << pt(s.pulleys_mm[1]) << ", " << pt(s.pulleys_mm[2]) << ", "
-    << pt(s.pulleys_mm[3]) << "]\n"
-    << "  platform_offsets_mm: [[0, 0], [0, 0], [0, 0], [0, 0]]\n"
-    << "  pulley_radius_mm: 0\n"
-    << "  home_mm: [" << num(0.5 * (s.pulleys_mm[0].x() + s.pulleys_mm[1].x())) << ", "
-    << num(0.5 * (s.pulleys_mm[0].y() + s.pulleys_mm[3].y())) << "]\n"
-    << "drives:\n"
-    << "  full_steps_per_rev: 200\n"
-    << "  microsteps: 16\n"
-    << "  gear_ratio: 10\n"
-    << "  drum_diameter_mm: 63.5\n"
-    << "  cable_diameter_mm: 6.0\n"
-    << "vision:\n"
-    // Dim light halves the excess red of the landmarks (down to ~30 on the dark side), so this
-    // set-up lowers the binarisation threshold as a user would.
-    << "  excess_red_threshold: " << (category == "dim" ? 20 : 38) << "\n"
-    << "  measurement: auto\n"
-    << "  effector: {size_mm: " << num(s.effector_size_mm) << "}\n"
-    << "  effector_plane_offset_mm: " << num(s.effector_plane_offset_mm) << "\n"
-    << "  fixed_landmarks:\n";
-  for (const auto& f : s.fixed_landmarks) {
-    o << "    - {name: " << f.name << ", size_mm: " << num(f.size_mm) << ", center_mm: " << pt(f.center_mm) << "}\n";
-  }
-  o << "camera:\n"
-    << "  intrinsics_file: \"" << category_intrinsics_file(category) << "\"\n";
-  return o.str();
+  // Dim light halves the excess red of the landmarks (down to ~30 on the dark side), so this
+  // set-up lowers the binarisation threshold as a user would.
+  return config_yaml("the '" + category + "' frames", s, category == "dim" ? 20 : 38, category_intrinsics_file(category));
+}
+
+std::string entry_config_yaml(const FrameSetEntry& e) {
+  if (e.category != kRandomCategory) return category_config_yaml(e.category, e.spec);
+  std::string what = e.image;
+  what += " (random scene, condition ";
+  what += e.condition;
+  what += ", seed ";
+  what += std::to_string(kRandomSeedBase + static_cast<std::uint64_t>(e.index));
+  what += ")";
+  return config_yaml(what, e.spec, e.condition == "dim_gradient" ? 20 : 38, e.intrinsics_file);
 }
 
 Result<void> write_intrinsics_yaml(const std::string& path, const CameraIntrinsics& k) {
@@ -237,21 +272,21 @@ Result<void> write_frame_set(const std::string& dir, int per_category, std::uint
     if (progress) progress(dir + "/" + name, bytes);
   };
   std::string truth;
-  std::string last_category;
+  std::string last_config;
   for (const auto& e : *entries) {
-    if (e.category != last_category) {
-      last_category = e.category;
-      const std::string cfg = category_config_yaml(e.category, e.spec);
+    if (e.config != last_config) {
+      last_config = e.config;
+      const std::string cfg = entry_config_yaml(e);
       if (auto ok = write_bytes(dir + "/" + e.config, cfg.data(), cfg.size()); !ok) return ok;
       wrote(e.config, cfg.size());
-      if (const std::string k = category_intrinsics_file(e.category); !k.empty()) {
+      if (const std::string& k = e.intrinsics_file; !k.empty()) {
         if (auto ok = write_intrinsics_yaml(dir + "/" + k, e.spec.camera); !ok) return ok;
         wrote(k, 0);
       }
     }
     auto frame = render_scene(e.spec, e.effector_mm);
     if (!frame) return fail(e.image + ": " + frame.error().message);
-    const auto bytes = encode_jpeg(frame->image, e.jpeg_quality);
+    const auto bytes = e.jpeg ? encode_jpeg(frame->image, *e.jpeg) : encode_jpeg(frame->image, e.jpeg_quality);
     if (!bytes) return fail(e.image + ": " + bytes.error().message);
     if (auto ok = write_bytes(dir + "/" + e.image, bytes->data(), bytes->size()); !ok) return ok;
     wrote(e.image, bytes->size());

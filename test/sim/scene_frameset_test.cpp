@@ -63,14 +63,22 @@ TEST(SceneFrameSet, HoldsTheContractedCategoriesAndFiles) {
     ASSERT_TRUE(std::filesystem::exists(path)) << path;
     total_bytes += std::filesystem::file_size(path);
     EXPECT_EQ(j["image"].get<std::string>().rfind(j["category"].get<std::string>() + "_", 0), 0u);
-    EXPECT_EQ(j["jpeg_quality"].get<int>(), j["category"] == "noisy" ? 70 : 85);
     const auto& lms = j["landmarks"];
     EXPECT_EQ(lms.back()["name"], "effector");
     EXPECT_EQ(lms.back()["size_mm"].get<double>(), 111.0);
+    if (j["category"] == kRandomCategory) {
+      // Random scenes: their own JPEG quality; the tilted camera's scenes show four pulleys.
+      EXPECT_GE(j["jpeg_quality"].get<int>(), 70);
+      EXPECT_LE(j["jpeg_quality"].get<int>(), 95);
+      EXPECT_TRUE(lms.size() == 3u || lms.size() == 5u);
+      continue;
+    }
+    EXPECT_EQ(j["jpeg_quality"].get<int>(), j["category"] == "noisy" ? 70 : 85);
     EXPECT_EQ(lms.size(), j["category"] == "tilt" ? 5u : 3u);
   }
   for (const auto& c : frame_set_categories()) EXPECT_GE(per_category[c], 5) << c;
-  EXPECT_EQ(per_category.size(), 7u);
+  EXPECT_EQ(per_category[kRandomCategory], kRandomFrames);
+  EXPECT_EQ(per_category.size(), 8u);
   EXPECT_LT(total_bytes, 6u * 1024 * 1024) << "the set must stay small enough for git";
 }
 
@@ -158,6 +166,39 @@ TEST(SceneFrameSet, ConfigsLoadAndDescribeTheScene) {
       EXPECT_FALSE(e->spec.camera.has_distortion()) << category << " would need its intrinsics given";
     }
   }
+}
+
+// Each random scene's own config: what the code writes, loadable, its intrinsics where its
+// condition gives them (the file holds the scene's camera), the dim threshold in dim light.
+TEST(SceneFrameSet, RandomScenesHaveTheirOwnConfigs) {
+  auto entries = frame_set();
+  ASSERT_TRUE(entries);
+  int n = 0;
+  for (const auto& e : *entries) {
+    if (e.category != kRandomCategory) continue;
+    ++n;
+    const std::string path = kDir + "/" + e.config;
+    EXPECT_EQ(read_text(path), entry_config_yaml(e)) << path;
+    const Config cfg = load_config(path);
+    EXPECT_EQ(cfg.vision.fixed_landmarks.size(), e.spec.fixed_landmarks.size()) << path;
+    EXPECT_EQ(cfg.vision.effector_plane_offset_mm, e.spec.effector_plane_offset_mm) << path;
+    EXPECT_EQ(cfg.vision.excess_red_threshold, e.condition == "dim_gradient" ? 20 : 38) << path;
+    if (e.intrinsics_file.empty()) {
+      EXPECT_TRUE(cfg.camera.intrinsics_file.empty()) << path;
+      EXPECT_FALSE(e.spec.camera.has_distortion()) << path;
+      continue;
+    }
+    cv::FileStorage fs(cfg.camera.intrinsics_file, cv::FileStorage::READ);
+    ASSERT_TRUE(fs.isOpened()) << cfg.camera.intrinsics_file;
+    cv::Mat m, d;
+    fs["camera_matrix"] >> m;
+    fs["distortion_coefficients"] >> d;
+    EXPECT_EQ(m.at<double>(0, 0), e.spec.camera.fx_px);
+    EXPECT_EQ(m.at<double>(1, 1), e.spec.camera.fy_px);
+    ASSERT_EQ(d.total(), 5u);
+    for (int i = 0; i < 5; ++i) EXPECT_EQ(d.at<double>(i), e.spec.camera.distortion[static_cast<std::size_t>(i)]);
+  }
+  EXPECT_EQ(n, kRandomFrames);
 }
 
 TEST(SceneFrameSet, RejectsUnknownCategoryAndBadCounts) {

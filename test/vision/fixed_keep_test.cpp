@@ -197,6 +197,8 @@ TEST(KeptFixedLandmarks, RecordedSequencesMeetTheAccuracyBounds) {
       Record r;
       r.image = j.at("image").get<std::string>();
       r.category = j.at("category").get<std::string>();
+      // Random scenes have one frame per config (camera): no sequence to keep landmarks over.
+      if (r.category == "random") continue;
       r.config = j.at("config").get<std::string>();
       r.effector_mm = {j.at("effector_mm").at(0).get<double>(), j.at("effector_mm").at(1).get<double>()};
       for (const auto& l : j.at("landmarks")) {
