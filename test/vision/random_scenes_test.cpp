@@ -175,6 +175,12 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
     if (c != SceneCondition::surroundings && n >= 20) {
       EXPECT_LE(med, light ? 0.08 : 0.15) << sim::condition_name(c);
     }
+    // The uncompressed corner target (0.05 px) holds where nothing along a side is as red or as
+    // sharp as the landmark's edge: light noise 0.025, tilt 0.030, distractors 0.012 px.
+    const bool raw_target = light || c == SceneCondition::tilt || c == SceneCondition::distractors;
+    if (raw_target && n >= 20) {
+      EXPECT_LE(rms(st.corner_raw), 0.05) << sim::condition_name(c);
+    }
     using Column = std::vector<double> ConditionStats::*;
     for (Column v : {&ConditionStats::corner_own, &ConditionStats::corner_q85, &ConditionStats::corner_raw,
                      &ConditionStats::err_mm, &ConditionStats::z}) {
@@ -197,10 +203,11 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   if (n >= 20) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
     EXPECT_GE(pooled.found, static_cast<int>(0.9 * pooled.frames));   // 280 of 304
-    EXPECT_LE(rms(pooled.corner_raw), 0.12);                           // 0.103 px
-    EXPECT_LE(rms(pooled.corner_q85), 0.23);                           // 0.210 px
-    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.095);                    // 0.086 mm
-    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.42);                    // 0.390 mm
+    EXPECT_LE(rms(pooled.corner_raw), 0.11);                           // 0.097 px
+    EXPECT_LE(rms(pooled.corner_q85), 0.23);                           // 0.205 px
+    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.095);                    // 0.090 mm
+    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.42);                    // 0.401 mm
+    EXPECT_LE(quantile(pooled.z, 0.99), 3.6);                          // 3.30
   }
 }
 
