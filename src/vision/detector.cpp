@@ -465,6 +465,30 @@ struct LandmarkDetector::Impl {
     result.landmarks.push_back(l);
   }
 
+  // The effector's 1-sigma per image axis, px.
+  Point2 effector_sigma_px(const SquareFit& e, const PlaneMap& map, std::size_t nf) const {
+    // 1-sigma: the effector centre from its four lines, plus the plane map's translation and
+    // scale/rotation uncertainty from its corner residuals, carried to the effector's distance.
+    const double sx = 0.5 * std::hypot(e.line_sigma_px[1], e.line_sigma_px[3]);
+    const double sy = 0.5 * std::hypot(e.line_sigma_px[0], e.line_sigma_px[2]);
+    const double dof = std::max(1, 2 * map.n - map.params);
+    const double s_corner = std::max(map.rms_px * std::sqrt(2.0 * map.n / dof), 0.02);
+    // The fixed landmarks' centres from their own lines, as the effector's: with two fixed
+    // landmarks the map has as many parameters as their centres have coordinates, so its corner
+    // residuals do not show an error of a centre at all (a side pushed out by its surroundings
+    // moves its landmark's centre by half that). The mean of the nf centres bounds the map's
+    // translation error from below.
+    double v_fix = 0;
+    for (std::size_t i = 0; i < nf; ++i) {
+      for (const double ls : track_fit[i].line_sigma_px) v_fix += 0.125 * ls * ls;
+    }
+    const double s_fix = std::sqrt(v_fix) / static_cast<double>(nf);
+    const double s_t = std::max(s_corner / std::sqrt(static_cast<double>(map.n)), s_fix);
+    const double d = std::hypot(e.center_ideal.x - map.centroid_px.x, e.center_ideal.y - map.centroid_px.y);
+    const double s_rot = s_t * d / map.spread_px;
+    return {std::sqrt(sx * sx + s_t * s_t + s_rot * s_rot), std::sqrt(sy * sy + s_t * s_t + s_rot * s_rot)};
+  }
+
   void measure() {
     const std::size_t nf = cfg.fixed_landmarks.size();
     if (mode == Mode::Pose && nf < 4) {
@@ -537,31 +561,12 @@ struct LandmarkDetector::Impl {
       }
       result.landmarks[i].measured_size_mm = side;
     }
-    // 1-sigma: the effector centre from its four lines, plus the plane map's translation and
-    // scale/rotation uncertainty from its corner residuals, carried to the effector's distance.
-    const double sx = 0.5 * std::hypot(e.line_sigma_px[1], e.line_sigma_px[3]);
-    const double sy = 0.5 * std::hypot(e.line_sigma_px[0], e.line_sigma_px[2]);
-    const double dof = std::max(1, 2 * map.n - map.params);
-    const double s_corner = std::max(map.rms_px * std::sqrt(2.0 * map.n / dof), 0.02);
-    // The fixed landmarks' centres from their own lines, as the effector's: with two fixed
-    // landmarks the map has as many parameters as their centres have coordinates, so its corner
-    // residuals do not show an error of a centre at all (a side pushed out by its surroundings
-    // moves its landmark's centre by half that). The mean of the nf centres bounds the map's
-    // translation error from below.
-    double v_fix = 0;
-    for (std::size_t i = 0; i < nf; ++i) {
-      for (const double ls : track_fit[i].line_sigma_px) v_fix += 0.125 * ls * ls;
-    }
-    const double s_fix = std::sqrt(v_fix) / static_cast<double>(nf);
-    const double s_t = std::max(s_corner / std::sqrt(static_cast<double>(map.n)), s_fix);
-    const double d = std::hypot(e.center_ideal.x - map.centroid_px.x, e.center_ideal.y - map.centroid_px.y);
-    const double s_rot = s_t * d / map.spread_px;
+    const Point2 sigma_px = effector_sigma_px(e, map, nf);
     result.scale_px_per_mm = map.scale_px_per_mm;
     result.has_effector = true;
     result.effector.center_px = e.center_px;
     result.effector.position_mm = pos;
-    result.effector.sigma_mm = {std::sqrt(sx * sx + s_t * s_t + s_rot * s_rot) * mm_per_px,
-                                std::sqrt(sy * sy + s_t * s_t + s_rot * s_rot) * mm_per_px};
+    result.effector.sigma_mm = {sigma_px.x * mm_per_px, sigma_px.y * mm_per_px};
     result.ok = pos.x == pos.x && pos.y == pos.y;
     if (!result.ok) set_error("the effector position is not finite");
     for (std::size_t i = 0; i <= nf; ++i) track_quad[i] = track_fit[i].corners_px;
