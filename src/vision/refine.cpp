@@ -31,7 +31,7 @@ constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
 // Ratio of chroma's to luma's edge slope from which chroma counts as full resolution (ramp).
 constexpr double kSharpCoarse = 0.92, kSharpFull = 0.97;
 constexpr int kMinInliers = 8;
-constexpr double kErrorCorrelationPx = 8.0;  // a JPEG block
+constexpr double kErrorCorrelationPx = 8.0;  // a JPEG block, samples of the signal's grid
 // Edge points spread wider than this (robust sigma, px) about a side's line may be two edges.
 constexpr double kSplitSigmaPx = 0.3;
 constexpr double kMaxAsymmetry = 0.12;  // mean |q(d+x) + q(d-x) - 1| of an accepted profile
@@ -643,8 +643,10 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     }
     out.side_rms_px[k] = std::sqrt(r2 / inl);
     // Edge errors are correlated over a JPEG block (and a blur's width): the line has about one
-    // independent sample per kErrorCorrelationPx of side, not one per profile.
-    const double independent = std::min(static_cast<double>(inl), L / kErrorCorrelationPx);
+    // independent sample per kErrorCorrelationPx of side, not one per profile. A block is 8
+    // samples of the signal's own grid: 16 image px along a side of 4:2:0 chroma.
+    const double along_grid = std::abs(ux) >= std::abs(uy) ? sig.gsx() : sig.gsy();
+    const double independent = std::min(static_cast<double>(inl), L * along_grid / kErrorCorrelationPx);
     out.line_sigma_px[k] = sigma / std::sqrt(std::max(independent, 1.0));
     sigma_sum += sigma;
   }
@@ -740,9 +742,19 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     // Two measurements of one line, weighted by the signals' reliability (see kLumaWeight).
     const double sa = first.line_sigma_px[k], sb = second.line_sigma_px[k];
     const double ratio = second.contrast[k] / std::max(first.contrast[k], 1e-9);
-    // Inverse-variance weight of luma where the chroma line is as good as its spread says.
+    // How far the luma line lies from the chroma line at the side's middle (on the chroma line).
+    const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
+                   0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
+    const double disagree_px = std::abs(b.nx * m.x + b.ny * m.y - b.c) - std::abs(a.nx * m.x + a.ny * m.y - a.c);
+    // Inverse-variance weight of luma where the chroma line is as good as its spread says: full
+    // resolution chroma. There excess red is the landmark's own signal while luma steps at
+    // everything beside it (bars, shadows, texture): a luma line farther from the chroma line
+    // than 3 sigma of the two is suspect, and weighted down as a Cauchy residual (random scenes,
+    // uncompressed: corner RMS 0.106 -> 0.08 px). Not on coarse chroma, whose own errors are
+    // correlated along the side (JPEG blocks): there the two disagree by ~0.1 px on clean frames.
     const double iv = (sa * sa) / std::max(sb * sb, 1e-12);
-    const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv);
+    const double u = disagree_px / std::max(3 * std::hypot(sa, sb), 1e-9);
+    const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
     const double wa = 1.0, wb = luma_w * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
     if (wb <= 0) continue;  // merged[k] = the chroma line
     double nx = wa * a.nx + wb * b.nx, ny = wa * a.ny + wb * b.ny;
@@ -754,13 +766,9 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     const double ca = nx * foot.x + ny * foot.y;
     const double cb = ca + (b.c - (b.nx * foot.x + b.ny * foot.y));
     merged[k] = {nx, ny, (wa * ca + wb * cb) / (wa + wb)};
-    // Sigma of the weighted mean of two independent estimates.
     // Sigma of the weighted mean of two independent estimates, and their disagreement at the
     // side's middle: two signals that see one edge in different places say that one of them is
     // biased (JPEG ringing, clutter next to the edge), which their spreads do not show.
-    const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
-                   0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
-    const double disagree_px = std::abs(b.nx * m.x + b.ny * m.y - b.c) - std::abs(a.nx * m.x + a.ny * m.y - a.c);
     out.line_sigma_px[k] = std::hypot(std::hypot(wa * sa, wb * sb) / (wa + wb), 0.5 * disagree_px);
   }
   out.luma_profiles = second.side_profiles;
