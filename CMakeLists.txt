@@ -48,6 +48,28 @@ function(cdpr_layer name)
   target_compile_options(cdpr_${name} PRIVATE ${CDPR_WARNINGS})
 endfunction()
 
+# Helper for programs outside the layers (tests, benches, fuzz replays): links the layer
+# libraries their sources include (#include "cdpr/<layer>/..."), so links follow includes and a
+# change in one layer relinks only what uses it. The sources are configure dependencies: a new
+# include re-runs CMake and the link follows.
+function(cdpr_link_included_layers target)
+  set(layers "")
+  foreach(src ${ARGN})
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${src})
+    file(STRINGS ${src} includes REGEX "^#include \"cdpr/[a-z_]+/")
+    foreach(line ${includes})
+      string(REGEX REPLACE "^#include \"cdpr/([a-z_]+)/.*" "\\1" layer "${line}")
+      list(APPEND layers ${layer})
+    endforeach()
+  endforeach()
+  list(REMOVE_DUPLICATES layers)
+  foreach(layer ${layers})
+    if(TARGET cdpr_${layer})
+      target_link_libraries(${target} PRIVATE cdpr_${layer})
+    endif()
+  endforeach()
+endfunction()
+
 if(EXISTS ${PROJECT_SOURCE_DIR}/lcm/CMakeLists.txt)
   add_subdirectory(lcm)  # generated LCM message types (C++ and Java)
 endif()

@@ -19,15 +19,13 @@ foreach(dir ${test_dirs})
   list(APPEND srcs ${support} ${CMAKE_CURRENT_SOURCE_DIR}/common_run_program.cpp)
   set(exe cdpr_${layer}_tests)
   add_executable(${exe} ${srcs})
+  # The layer's own library and every layer its tests include (the simulator, the frame
+  # evaluation, the camera's decoder), nothing else.
   if(TARGET cdpr_${layer})
     target_link_libraries(${exe} PRIVATE cdpr_${layer})
-    # Tests may drive the simulator (DESIGN.md: sim/ is used by tests, demo and sim mode).
-    if(TARGET cdpr_sim AND NOT layer STREQUAL "sim")
-      target_link_libraries(${exe} PRIVATE cdpr_sim)
-    endif()
-  else()
-    target_link_libraries(${exe} PRIVATE cdpr_all)
   endif()
+  file(GLOB headers CONFIGURE_DEPENDS ${dir}/*.hpp)
+  cdpr_link_included_layers(${exe} ${srcs} ${headers})
   # Tests make and check images with OpenCV itself (cv::projectPoints, JPEG coding) and speak
   # the daemon's LCM messages.
   target_link_libraries(${exe} PRIVATE GTest::gmock GTest::gtest_main ${OpenCV_LIBS})
@@ -48,11 +46,6 @@ foreach(dir ${test_dirs})
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
-# The detector is judged on recorded and rendered frames read through the camera's own decoder
-# (io) and the frame-set evaluation (eval), with intrinsics from camera files (calib).
-if(TARGET cdpr_vision_tests)
-  target_link_libraries(cdpr_vision_tests PRIVATE cdpr_eval cdpr_io cdpr_calib)
-endif()
 
 # Every fuzz target's corpus (fuzz/corpus/<name without fuzz_>/) is replayed with GCC, so the
 # inputs fuzzing found keep being checked: one replay binary per target.
@@ -61,7 +54,8 @@ foreach(src ${fuzz_targets})
   get_filename_component(name ${src} NAME_WE)
   string(REPLACE "fuzz_" "" corpus ${name})
   add_executable(replay_${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_corpus_replay.cpp)
-  target_link_libraries(replay_${name} PRIVATE cdpr_all GTest::gtest_main)
+  cdpr_link_included_layers(replay_${name} ${src})
+  target_link_libraries(replay_${name} PRIVATE GTest::gtest_main ${OpenCV_LIBS})
   target_compile_options(replay_${name} PRIVATE ${CDPR_WARNINGS})
   target_compile_definitions(replay_${name} PRIVATE
     CDPR_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/fuzz/corpus/${corpus}" CDPR_FUZZ_NAME="${name}")

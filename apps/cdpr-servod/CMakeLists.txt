@@ -1,6 +1,7 @@
 # cdpr-servod: the vision-servo daemon (runtime/daemon.hpp), run by systemd on the robot PC.
 add_executable(cdpr-servod main.cpp)
-target_link_libraries(cdpr-servod PRIVATE cdpr_all CLI11::CLI11)
+cdpr_link_included_layers(cdpr-servod ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+target_link_libraries(cdpr-servod PRIVATE CLI11::CLI11)
 target_compile_options(cdpr-servod PRIVATE ${CDPR_WARNINGS})
 install(TARGETS cdpr-servod RUNTIME DESTINATION bin)
 # The unit reads /etc/cdpr-servo/config.yaml: install the documented default there, but never
