@@ -41,6 +41,21 @@ foreach(dir ${test_dirs})
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
+# The emulated UVC webcam (test/support/fake_uvc): its system-call wrappers are linked whole
+# into the camera tests (test/uvc), so the V4L2 code in cdpr_io calls them instead of libc's.
+file(GLOB fake_uvc_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/fake_uvc/*.cpp)
+add_library(cdpr_fake_uvc STATIC ${fake_uvc_srcs})
+target_include_directories(cdpr_fake_uvc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_compile_options(cdpr_fake_uvc PRIVATE ${CDPR_WARNINGS})
+target_link_libraries(cdpr_fake_uvc PUBLIC turbojpeg ${CMAKE_DL_LIBS} Threads::Threads)
+if(TARGET cdpr_uvc_tests)
+  target_link_libraries(cdpr_uvc_tests PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,cdpr_fake_uvc>")
+  target_include_directories(cdpr_uvc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  # The tests fill V4L2 structs with designated initializers; GCC 12 still warns about the
+  # members left out (GCC bug 96868), which the language zero-initialises.
+  target_compile_options(cdpr_uvc_tests PRIVATE -Wno-missing-field-initializers)
+endif()
+
 # The scene renderer's tests check it against OpenCV itself (cv::projectPoints, JPEG decoding).
 if(TARGET cdpr_sim_tests)
   find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)

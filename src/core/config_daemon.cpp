@@ -19,6 +19,26 @@ void parse_lcm_section(YamlMap& m, LcmConfig& out) {
   m.finish();
 }
 
+const std::vector<std::string>& camera_control_names() {
+  // Auto modes first: the camera takes a manual value only once its auto mode is off.
+  static const std::vector<std::string> names{
+      "focus_automatic_continuous", "auto_exposure", "white_balance_automatic", "exposure_dynamic_framerate",
+      "focus_absolute", "exposure_time_absolute", "white_balance_temperature", "gain", "brightness",
+      "power_line_frequency"};
+  return names;
+}
+
+namespace {
+void parse_controls(YamlMap& m, std::vector<CameraControl>& out) {
+  out.clear();
+  for (const std::string& name : camera_control_names()) {
+    int value = 0;
+    if (m.read(name, value, Range{-1'000'000, 1'000'000})) out.push_back({name, value});
+  }
+  m.finish();  // an unknown control name is an error here, not at the camera
+}
+}  // namespace
+
 void parse_capture_section(YamlMap& m, CaptureConfig& out, const std::string& config_dir) {
   if (m.read("source", out.source)) {
     if (out.source != "sim" && out.source != "v4l2" && out.source != "files") {
@@ -54,6 +74,7 @@ void parse_capture_section(YamlMap& m, CaptureConfig& out, const std::string& co
     }
   }
   m.read("frame_timeout_s", out.frame_timeout_s, Range{0.01, 3600});
+  if (auto controls = m.map("controls")) parse_controls(*controls, out.controls);
   m.finish();
   if (out.source == "files" && out.files_path.empty()) {
     m.fail("files", "source is 'files' but files.path is not set");

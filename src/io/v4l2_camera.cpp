@@ -51,6 +51,7 @@ Result<std::unique_ptr<V4l2Camera>> V4l2Camera::open(const V4l2Options& options)
 
 Result<void> V4l2Camera::start(const V4l2Options& o) {
   device_ = o.device;
+  asked_ = o;
   const std::string& dev = o.device;
   struct stat st{};
   if (::stat(dev.c_str(), &st) != 0) return fail(dev + ": " + errno_text());
@@ -64,7 +65,20 @@ Result<void> V4l2Camera::start(const V4l2Options& o) {
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) return fail(dev + ": not a video capture device");
   if (!(caps & V4L2_CAP_STREAMING)) return fail(dev + ": does not support streaming I/O");
 
+  if (auto r = negotiate_format(o); !r) return r;
+  negotiate_rate(o.fps);
+  // Controls before streaming: some cameras take exposure changes only between streams.
+  if (auto r = apply_controls(o.controls); !r) return r;
+  if (auto r = map_buffers(o.buffer_count); !r) return r;
+  v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (xioctl(fd_, VIDIOC_STREAMON, &type) != 0) return fail(dev + ": VIDIOC_STREAMON: " + errno_text());
+  streaming_ = true;
+  return {};
+}
+
+Result<void> V4l2Camera::negotiate_format(const V4l2Options& o) {
   // Formats in order of preference; the driver may substitute another, which we then refuse.
+  // The size it may adjust (the nearest mode it has): what it gave is what we stream.
   std::string tried;
   for (const auto& name : o.pixel_formats) {
     const std::uint32_t want = fourcc_of(name);
@@ -87,39 +101,50 @@ Result<void> V4l2Camera::start(const V4l2Options& o) {
     }
     tried += (tried.empty() ? "" : ", ") + name;
   }
-  if (fourcc_ == 0) return fail(dev + ": none of the pixel formats " + tried + " is supported");
+  if (fourcc_ == 0) return fail(device_ + ": none of the pixel formats " + tried + " is supported");
   if (fourcc_ == V4L2_PIX_FMT_YUYV && bytes_per_line_ < static_cast<std::uint32_t>(width_px_) * 2) {
     bytes_per_line_ = static_cast<std::uint32_t>(width_px_) * 2;
   }
+  return {};
+}
 
+void V4l2Camera::negotiate_rate(double fps) {
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   parm.parm.capture.timeperframe.numerator = 1000;
-  parm.parm.capture.timeperframe.denominator = static_cast<std::uint32_t>(std::lround(o.fps * 1000.0));
-  if (xioctl(fd_, VIDIOC_S_PARM, &parm) == 0 && parm.parm.capture.timeperframe.numerator != 0) {
+  parm.parm.capture.timeperframe.denominator = static_cast<std::uint32_t>(std::lround(fps * 1000.0));
+  // The driver picks its nearest interval and says which; a driver that cannot set the rate
+  // (fixed-rate cameras) may still report it through G_PARM. Neither is an error.
+  bool known = xioctl(fd_, VIDIOC_S_PARM, &parm) == 0 && parm.parm.capture.timeperframe.numerator != 0;
+  if (!known) {
+    parm = {};
+    parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    known = xioctl(fd_, VIDIOC_G_PARM, &parm) == 0 && parm.parm.capture.timeperframe.numerator != 0;
+  }
+  if (known) {
     fps_ = static_cast<double>(parm.parm.capture.timeperframe.denominator) / parm.parm.capture.timeperframe.numerator;
-  }  // some drivers have a fixed rate: not an error
+  }
+}
 
+Result<void> V4l2Camera::map_buffers(int count) {
   v4l2_requestbuffers req{};
-  req.count = static_cast<std::uint32_t>(o.buffer_count);
+  req.count = static_cast<std::uint32_t>(count);
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   req.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(fd_, VIDIOC_REQBUFS, &req) != 0) return fail(dev + ": VIDIOC_REQBUFS: " + errno_text());
-  if (req.count < 2) return fail(dev + ": driver gave only " + std::to_string(req.count) + " buffers");
+  // The driver may give more or fewer than asked: req.count is what there is.
+  if (xioctl(fd_, VIDIOC_REQBUFS, &req) != 0) return fail(device_ + ": VIDIOC_REQBUFS: " + errno_text());
+  if (req.count < 2) return fail(device_ + ": driver gave only " + std::to_string(req.count) + " buffers");
   for (std::uint32_t i = 0; i < req.count; ++i) {
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = i;
-    if (xioctl(fd_, VIDIOC_QUERYBUF, &b) != 0) return fail(dev + ": VIDIOC_QUERYBUF: " + errno_text());
+    if (xioctl(fd_, VIDIOC_QUERYBUF, &b) != 0) return fail(device_ + ": VIDIOC_QUERYBUF: " + errno_text());
     void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
-    if (p == MAP_FAILED) return fail(dev + ": mmap: " + errno_text());
+    if (p == MAP_FAILED) return fail(device_ + ": mmap: " + errno_text());
     maps_.push_back({p, b.length});
-    if (xioctl(fd_, VIDIOC_QBUF, &b) != 0) return fail(dev + ": VIDIOC_QBUF: " + errno_text());
+    if (xioctl(fd_, VIDIOC_QBUF, &b) != 0) return fail(device_ + ": VIDIOC_QBUF: " + errno_text());
   }
-  v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (xioctl(fd_, VIDIOC_STREAMON, &type) != 0) return fail(dev + ": VIDIOC_STREAMON: " + errno_text());
-  streaming_ = true;
   return {};
 }
 
@@ -137,10 +162,20 @@ std::string V4l2Camera::describe() const {
   char buf[256];
   std::snprintf(buf, sizeof buf, "v4l2 %s %dx%d %s %.0f fps", device_.c_str(), width_px_, height_px_,
                 format_name_.c_str(), fps_);
-  return buf;
+  std::string s = buf;
+  // The driver chose the nearest mode it has: say so when that is not what was asked.
+  if (width_px_ != asked_.width_px || height_px_ != asked_.height_px || std::abs(fps_ - asked_.fps) > 0.5) {
+    std::snprintf(buf, sizeof buf, " (asked %dx%d %.0f fps)", asked_.width_px, asked_.height_px, asked_.fps);
+    s += buf;
+  }
+  return s;
 }
 
+std::uint32_t V4l2Camera::bytes_per_line() const { return fourcc_ == V4L2_PIX_FMT_YUYV ? bytes_per_line_ : 0; }
+
+// capture thread
 Result<GrabStatus> V4l2Camera::grab(FrameBuffer& into, double timeout_s) {
+  last_error_was_frame_ = false;
   pollfd p{fd_, POLLIN, 0};
   const int r = ::poll(&p, 1, timeout_s <= 0 ? 0 : static_cast<int>(std::ceil(timeout_s * 1000.0)));
   if (r < 0) {
@@ -157,21 +192,7 @@ Result<GrabStatus> V4l2Camera::grab(FrameBuffer& into, double timeout_s) {
     if (errno == EAGAIN) return GrabStatus::timeout;
     return fail(device_ + ": VIDIOC_DQBUF: " + errno_text());
   }
-  Result<void> converted;
-  if (b.index >= maps_.size() || b.bytesused > maps_[b.index].length) {
-    converted = fail(device_ + ": driver returned a bad buffer");
-  } else if (b.flags & V4L2_BUF_FLAG_ERROR) {
-    converted = fail(device_ + ": driver flagged a corrupt frame");
-  } else {
-    const auto* data = static_cast<const std::uint8_t*>(maps_[b.index].start);
-    if (fourcc_ == V4L2_PIX_FMT_MJPEG) {
-      converted = decoder_.decode(std::span(data, b.bytesused), into);
-    } else if (b.bytesused < bytes_per_line_ * static_cast<std::uint32_t>(height_px_)) {
-      converted = fail(device_ + ": short YUYV frame (" + std::to_string(b.bytesused) + " bytes)");
-    } else {
-      converted = yuyv_to_ycbcr420(data, width_px_, height_px_, bytes_per_line_, limited_range_, into);
-    }
-  }
+  const Result<void> converted = convert(b, into);
   // Driver timestamps are CLOCK_MONOTONIC when this flag says so (uvcvideo does); else now.
   if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
     into.capture_ns = static_cast<std::int64_t>(b.timestamp.tv_sec) * 1'000'000'000 +
@@ -180,10 +201,33 @@ Result<GrabStatus> V4l2Camera::grab(FrameBuffer& into, double timeout_s) {
     into.capture_ns = monotonic_now_ns();
   }
   into.sequence = b.sequence;
+  count_sequence(b.sequence);
   // Give the buffer back before reporting any conversion error: the stream must go on.
   if (xioctl(fd_, VIDIOC_QBUF, &b) != 0) return fail(device_ + ": VIDIOC_QBUF: " + errno_text());
-  if (!converted) return std::unexpected(converted.error());
+  if (!converted) {
+    last_error_was_frame_ = true;  // this frame was bad; the camera is fine
+    return std::unexpected(converted.error());
+  }
   return GrabStatus::frame;
+}
+
+Result<void> V4l2Camera::convert(const v4l2_buffer& b, FrameBuffer& into) {
+  if (b.index >= maps_.size() || b.bytesused > maps_[b.index].length) return fail(device_ + ": driver returned a bad buffer");
+  if (b.flags & V4L2_BUF_FLAG_ERROR) return fail(device_ + ": driver flagged a corrupt frame");
+  const auto* data = static_cast<const std::uint8_t*>(maps_[b.index].start);
+  if (fourcc_ == V4L2_PIX_FMT_MJPEG) return decoder_.decode(std::span(data, b.bytesused), into);
+  if (b.bytesused < bytes_per_line_ * static_cast<std::uint32_t>(height_px_)) {
+    return fail(device_ + ": short YUYV frame (" + std::to_string(b.bytesused) + " bytes)");
+  }
+  return yuyv_to_ycbcr420(data, width_px_, height_px_, bytes_per_line_, limited_range_, into);
+}
+
+// A gap in the driver's sequence numbers is frames it could not deliver (no free buffer, or
+// lost on the bus). A number going back (a driver restarting its count) resynchronises.
+void V4l2Camera::count_sequence(std::uint32_t sequence) {
+  const std::uint32_t gap = sequence - expected_sequence_;  // modulo 2^32: wraps are fine
+  if (gap < 0x8000'0000u) frames_lost_ += gap;
+  expected_sequence_ = sequence + 1;
 }
 
 }  // namespace cdpr::io

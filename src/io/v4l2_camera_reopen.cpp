@@ -33,6 +33,8 @@ ReopeningSource::ReopeningSource(Opener open, Backoff backoff, double frame_time
 }
 
 Result<GrabStatus> ReopeningSource::failed(const std::string& why) {
+  last_error_was_frame_ = false;
+  if (source_) lost_by_closed_ += source_->frames_lost();
   source_.reset();
   last_error_ = why;
   next_attempt_s_ = clock_.now_s() + backoff_.on_failure();
@@ -54,8 +56,16 @@ Result<GrabStatus> ReopeningSource::grab(FrameBuffer& into, double timeout_s) {
     last_frame_s_ = clock_.now_s();
   }
   auto r = source_->grab(into, timeout_s);
-  if (!r) return failed(r.error().message);
   const double now = clock_.now_s();
+  if (!r && source_->last_error_was_frame()) {
+    // One bad frame (corrupt JPEG): the camera is fine, reopening it would lose a second or
+    // more. Only a camera that gives nothing but bad frames for frame_timeout_s is reopened.
+    if (now - last_frame_s_ > frame_timeout_s_) return failed(r.error().message + " (no good frame for a while)");
+    last_error_was_frame_ = true;
+    return r;
+  }
+  if (!r) return failed(r.error().message);
+  last_error_was_frame_ = false;
   if (*r == GrabStatus::frame) {
     last_frame_s_ = now;
     backoff_.reset();
@@ -67,6 +77,8 @@ Result<GrabStatus> ReopeningSource::grab(FrameBuffer& into, double timeout_s) {
   }
   return r;
 }
+
+std::uint64_t ReopeningSource::frames_lost() const { return lost_by_closed_ + (source_ ? source_->frames_lost() : 0); }
 
 std::string ReopeningSource::describe() const { return source_ ? source_->describe() : "camera (closed)"; }
 

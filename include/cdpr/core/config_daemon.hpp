@@ -15,6 +15,15 @@ struct LcmConfig {
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
 };
 
+/// A camera control set at open (capture.controls: name: value), by its V4L2 name.
+struct CameraControl {
+  std::string name;
+  int value = 0;
+};
+
+/// The names capture.controls accepts (those of `v4l2-ctl -l`; a C920 has them all).
+const std::vector<std::string>& camera_control_names();
+
 struct CaptureConfig {
   /// sim | v4l2 | files
   std::string source = "sim";
@@ -37,6 +46,9 @@ struct CaptureConfig {
   double reopen_max_s = 10.0;
   /// A camera silent this long is treated as failed and reopened, s.
   double frame_timeout_s = 2.0;
+  /// v4l2 source: controls set at every open (focus, exposure, white balance), in the order of
+  /// camera_control_names(); empty = the camera's own settings.
+  std::vector<CameraControl> controls;
 };
 
 void parse_lcm_section(YamlMap& m, LcmConfig& out);

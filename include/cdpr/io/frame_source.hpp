@@ -4,6 +4,7 @@
 // Threads: a source belongs to the capture thread.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "cdpr/core/result.hpp"
@@ -25,6 +26,12 @@ class FrameSource {
   virtual Result<GrabStatus> grab(FrameBuffer& into, double timeout_s) = 0;
   /// One-line description for logs and the health message ("v4l2 /dev/video0 1920x1080 MJPEG").
   virtual std::string describe() const = 0;
+  /// After grab() returned an error: true when only that frame was bad (corrupt data) and the
+  /// source goes on; false (the default) when the source itself failed and must be reopened.
+  virtual bool last_error_was_frame() const { return false; }
+  /// Frames the source lost before they reached grab() (V4L2 sequence gaps: the driver had no
+  /// free buffer, or the bus lost them), since it was opened. Not the frames a consumer drops.
+  virtual std::uint64_t frames_lost() const { return 0; }
 };
 
 /// CLOCK_MONOTONIC now, ns.
