@@ -52,7 +52,7 @@ struct V4l2Options {
   int buffer_count = 4;                                     ///< driver buffers to mmap
   /// Set at open (auto modes first, so the manual values they gate can take); a control the
   /// camera lacks or refuses is reported in controls(), not an error. An unknown name is.
-  std::vector<V4l2Control> controls;
+  std::vector<V4l2Control> controls{};
 };
 
 /// The options capture: gives (device, size, rate, formats, controls), as the daemon opens it.
