@@ -89,7 +89,14 @@ Result<void> V4l2Camera::negotiate_format(const V4l2Options& o) {
     fmt.fmt.pix.height = static_cast<std::uint32_t>(o.height_px);
     fmt.fmt.pix.pixelformat = want;
     fmt.fmt.pix.field = V4L2_FIELD_NONE;
-    if (xioctl(fd_, VIDIOC_S_FMT, &fmt) == 0 && fmt.fmt.pix.pixelformat == want) {
+    const bool set = xioctl(fd_, VIDIOC_S_FMT, &fmt) == 0;
+    if (!set && errno != EINVAL) {
+      // Not "format unsupported" but the device refusing any change: say which, or a camera
+      // another program streams from reads as one without MJPEG and YUYV.
+      if (errno == EBUSY) return fail(device_ + ": VIDIOC_S_FMT: " + errno_text() + " (is another program using the camera?)");
+      return fail(device_ + ": VIDIOC_S_FMT: " + errno_text());
+    }
+    if (set && fmt.fmt.pix.pixelformat == want) {
       fourcc_ = want;
       format_name_ = fourcc_text(want);
       width_px_ = static_cast<int>(fmt.fmt.pix.width);

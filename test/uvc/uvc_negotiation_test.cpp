@@ -67,10 +67,21 @@ TEST(UvcNegotiation, FallsBackToTheNextFormatTheCameraHas) {
   auto c = open_camera(options(640, 480, 30));
   ASSERT_TRUE(c);
   EXPECT_EQ(c->pixel_format(), "YUYV");
-  auto refused = io::V4l2Camera::open(options(640, 480, 30, {"mjpeg"}));
   c.reset();
+  auto refused = io::V4l2Camera::open(options(640, 480, 30, {"mjpeg"}));
   ASSERT_FALSE(refused);
   EXPECT_EQ(refused.error().message, "/dev/video-fake0: none of the pixel formats mjpeg is supported");
+}
+
+TEST(UvcNegotiation, ACameraInUseSaysSo) {
+  FakeUvc cam(camera_serving(640, 480));
+  auto first = open_camera(options(640, 480, 30));  // another program streaming from it
+  ASSERT_TRUE(first);
+  auto second = io::V4l2Camera::open(options(640, 480, 30));
+  ASSERT_FALSE(second);
+  EXPECT_EQ(second.error().message,
+            "/dev/video-fake0: VIDIOC_S_FMT: Device or resource busy (is another program using the camera?)");
+  EXPECT_EQ(cam.stats().open_fds, 1);
 }
 
 TEST(UvcNegotiation, UsesTheBufferCountTheDriverGives) {

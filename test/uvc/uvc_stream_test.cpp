@@ -170,5 +170,44 @@ TEST(UvcEmulation, NonBlockingDqbufAndBuffersAsV4l2Says) {
   EXPECT_EQ(cam.stats().live_mappings, 0);
 }
 
+TEST(UvcEmulation, SelectOpenatAndMmap64SeeTheDevice) {
+  FakeUvc cam(camera_serving(320, 240));
+  const int fd = ::openat(AT_FDCWD, "/dev/video-fake0", O_RDWR | O_NONBLOCK);
+  ASSERT_GE(fd, 0);
+  v4l2_format f{};
+  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  f.fmt.pix = {.width = 320, .height = 240, .pixelformat = V4L2_PIX_FMT_MJPEG};
+  ASSERT_EQ(::ioctl(fd, VIDIOC_S_FMT, &f), 0);
+  v4l2_requestbuffers rb{.count = 2, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE, .memory = V4L2_MEMORY_MMAP};
+  ASSERT_EQ(::ioctl(fd, VIDIOC_REQBUFS, &rb), 0);
+  v4l2_buffer b{.index = 0, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE, .memory = V4L2_MEMORY_MMAP};
+  ASSERT_EQ(::ioctl(fd, VIDIOC_QUERYBUF, &b), 0);
+  void* p = ::mmap64(nullptr, b.length, PROT_READ, MAP_SHARED, fd, b.m.offset);
+  ASSERT_NE(p, MAP_FAILED);
+  ASSERT_EQ(::ioctl(fd, VIDIOC_QBUF, &b), 0);
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  ASSERT_EQ(::ioctl(fd, VIDIOC_STREAMON, &type), 0);
+  fd_set r;
+  FD_ZERO(&r);
+  FD_SET(fd, &r);
+  timeval none{0, 0};
+  EXPECT_EQ(::select(fd + 1, &r, nullptr, nullptr, &none), 0);  // no frame due yet
+  FD_SET(fd, &r);
+  timeval wait{0, 100'000};
+  EXPECT_EQ(::select(fd + 1, &r, nullptr, nullptr, &wait), 1);  // the first frame, 33 ms on
+  EXPECT_TRUE(FD_ISSET(fd, &r));
+  cam.unplug();
+  FD_SET(fd, &r);
+  EXPECT_EQ(::select(fd + 1, &r, nullptr, nullptr, &none), 1);  // an error reads as readable
+  v4l2_buffer d{.type = V4L2_BUF_TYPE_VIDEO_CAPTURE, .memory = V4L2_MEMORY_MMAP};
+  EXPECT_EQ(::ioctl(fd, VIDIOC_DQBUF, &d), -1);
+  EXPECT_EQ(errno, ENODEV);
+  EXPECT_EQ(::open("/dev/video-fake0", O_RDWR), -1);
+  EXPECT_EQ(errno, ENOENT);
+  EXPECT_EQ(::munmap(p, b.length), 0);  // the mapping outlives the device, as with the kernel
+  EXPECT_EQ(::close(fd), 0);
+  EXPECT_EQ(cam.stats().live_mappings, 0);
+}
+
 }  // namespace
 }  // namespace cdpr::test
