@@ -1,10 +1,12 @@
 // The daemon with `capture.source: v4l2` on the emulated camera (real clock, in process: the
-// system-call seam is this test binary's): the camera serves the simulator's rendering of the
-// robot at home, on the simulated board; the pipeline measures it, and an unplug mid-run is
+// system-call seam is this test binary's): every frame is rendered by sim/SimCamera at the pose
+// the robot holds on the simulated board; the pipeline measures them, and an unplug mid-run is
 // reported and survived (reopened with back-off once the camera is back).
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
+#include <cstring>
 #include <cstdio>
 #include <functional>
 #include <thread>
@@ -43,11 +45,19 @@ TEST(UvcDaemon, MeasuresFramesFromTheEmulatedCameraAndSurvivesAnUnplug) {
   ASSERT_TRUE(robot);
   auto scene = sim::SimCamera::create(cfg);
   ASSERT_TRUE(scene) << scene.error().message;
-  std::vector<std::uint8_t> jpeg;
-  ASSERT_TRUE((*scene)->render_jpeg(robot->truth().home_mm(), jpeg));
   fake_uvc::Config fc;
   fc.virtual_clock = false;  // the daemon's threads wait in real time
-  fc.frames = fake_uvc::jpeg_frames({jpeg});
+  // Every frame rendered by the simulator's camera (its own sensor noise each time), at the pose
+  // the robot holds: at rest where it powered up, home.
+  std::atomic<int> rendered{0};
+  fc.frames = [cam = scene->get(), home = robot->truth().home_mm(), jpeg = std::vector<std::uint8_t>(), &rendered](
+                  const fake_uvc::FrameRequest& r, std::span<std::uint8_t> out) mutable -> std::size_t {
+    if (r.fourcc != V4L2_PIX_FMT_MJPEG || r.width_px != 1920 || !cam->render_jpeg(home, jpeg)) return 0;
+    ++rendered;
+    const std::size_t n = std::min(out.size(), jpeg.size());
+    std::memcpy(out.data(), jpeg.data(), n);
+    return n;
+  };
   fake_uvc::FakeUvc cam(fc);
 
   auto d = runtime::Daemon::create(cfg, {.lcm_url = "memq://"});
@@ -69,6 +79,7 @@ TEST(UvcDaemon, MeasuresFramesFromTheEmulatedCameraAndSurvivesAnUnplug) {
   ASSERT_TRUE(wait_for([&] { return frames_measured(daemon.status_line()) >= before + 10; }, 15)) << daemon.status_line();
   EXPECT_NE(daemon.status_line().find("camera ok"), std::string::npos) << daemon.status_line();
   EXPECT_GE(cam.stats().opens, 2u);
+  EXPECT_GE(rendered.load(), 20);
   daemon.shutdown(5.0);
   d->reset();  // the daemon owns the camera until it is destroyed
   EXPECT_EQ(cam.stats().open_fds, 0);

@@ -49,7 +49,9 @@ struct FrameRequest {
   std::int64_t timestamp_ns;
 };
 /// Writes one frame's payload into `out` (a JPEG for MJPG, packed YUYV rows of
-/// bytes_per_line for YUYV) and returns the bytes written (at most out.size()).
+/// bytes_per_line for YUYV) and returns the bytes written (at most out.size()). Called on the
+/// thread that waits for the frame, with the device locked: it may do file I/O and render, but
+/// must not call the emulated device's descriptors or the FakeUvc.
 using FrameCallback = std::function<std::size_t(const FrameRequest&, std::span<std::uint8_t> out)>;
 
 enum class Fault {

@@ -51,7 +51,7 @@ Device::~Device() {
 bool Device::is_path(const char* path) const { return cfg_.path == path; }
 
 bool Device::is_fd(int fd) const {
-  std::lock_guard lock(mu_);
+  std::lock_guard lock(fds_mu_);
   return files_.count(fd) != 0;
 }
 
@@ -70,6 +70,7 @@ int Device::open_fd(int flags) {
   // A real descriptor (of /dev/null) reserves the number, so it never collides with a real file.
   const int fd = real::open("/dev/null", O_RDWR | (flags & O_CLOEXEC), 0);
   if (fd < 0) return -1;
+  std::lock_guard fds_lock(fds_mu_);
   files_[fd] = OpenFile{generation_, (flags & O_NONBLOCK) != 0};
   ++stats_.opens;
   return fd;
@@ -77,7 +78,10 @@ int Device::open_fd(int flags) {
 
 int Device::close_fd(int fd) {
   std::lock_guard lock(mu_);
-  files_.erase(fd);
+  {
+    std::lock_guard fds_lock(fds_mu_);
+    files_.erase(fd);
+  }
   if (fd == owner_fd_) {
     // Closing the streaming descriptor stops the stream and frees the driver's buffers
     // (memory still mapped stays valid until munmap, as with the kernel).

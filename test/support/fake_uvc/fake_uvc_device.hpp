@@ -104,6 +104,10 @@ class Device {
 
   Config cfg_;
   mutable std::mutex mu_;
+  // files_ is written with both mutexes held and read with either: is_fd() (asked by every
+  // close/read/ioctl in the process) takes only fds_mu_, so a frames callback running under
+  // mu_ may still do file I/O of its own.
+  mutable std::mutex fds_mu_;
   std::condition_variable changed_;
   std::map<int, OpenFile> files_;
   std::uint64_t generation_ = 1;
