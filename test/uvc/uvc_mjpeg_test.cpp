@@ -22,8 +22,8 @@ std::vector<std::uint8_t> planes(const io::FrameBuffer& buf) {
   return out;
 }
 
-TEST(UvcMjpeg, DhtLessFramesDecodeToTheSamePlanesAsWithTables) {
-  const auto jpeg = encode_jpeg(synthetic_scene(640, 480, 1), TJSAMP_420, 85);
+// A frame's planes are the same with and without its DHT, decoded directly and through the camera.
+void check_dht_less(const std::vector<std::uint8_t>& jpeg) {
   ASSERT_TRUE(fake_uvc::has_dht(jpeg));
   const auto bare = fake_uvc::strip_dht(jpeg);
   ASSERT_FALSE(fake_uvc::has_dht(bare));
@@ -42,6 +42,14 @@ TEST(UvcMjpeg, DhtLessFramesDecodeToTheSamePlanesAsWithTables) {
   io::FrameBuffer got(640, 480);
   ASSERT_EQ(c->grab(got, 1.0).value(), io::GrabStatus::frame);
   EXPECT_EQ(planes(got), planes(with));
+}
+
+TEST(UvcMjpeg, DhtLessFramesDecodeToTheSamePlanesAsWithTables) {
+  // 4:2:2 is what a C920's MJPEG is; 4:2:0 what many other webcams send.
+  for (const int subsampling : {TJSAMP_422, TJSAMP_420}) {
+    SCOPED_TRACE(subsampling);
+    check_dht_less(encode_jpeg(synthetic_scene(640, 480, 1), subsampling, 85));
+  }
 }
 
 TEST(UvcMjpeg, DamagedFramesAreErrorsForThemselvesOnly) {
