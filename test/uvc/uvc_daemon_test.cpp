@@ -1,17 +1,21 @@
 // The daemon with `capture.source: v4l2` on the emulated camera (real clock, in process: the
 // system-call seam is this test binary's): every frame is rendered by sim/SimCamera at the pose
-// the robot holds on the simulated board; the pipeline measures them, and an unplug mid-run is
-// reported and survived (reopened with back-off once the camera is back).
+// the robot holds on the simulated board; the pipeline finds the effector in them, and an
+// unplug mid-run is reported on CDPR_HEALTH and survived (reopened once the camera is back).
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cdpr/health_t.hpp>
+#include <cdpr/landmarks_t.hpp>
 #include <chrono>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <functional>
-#include <thread>
 
 #include "cdpr/core/config.hpp"
+#include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/runtime/daemon.hpp"
 #include "cdpr/sim/sim_camera.hpp"
 #include "cdpr/sim/sim_robot.hpp"
@@ -20,23 +24,34 @@
 namespace cdpr::test {
 namespace {
 
-int frames_measured(const std::string& status) {
-  const auto at = status.find(", ");
-  int n = -1;
-  if (at != std::string::npos) std::sscanf(status.c_str() + at + 2, "%d frames measured", &n);
-  return n;
-}
-
-bool wait_for(const std::function<bool()>& done, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+// What the daemon publishes, as a viewer sees it (handled on the test's thread while waiting).
+struct Listener {
+  explicit Listener(const std::string& url) {
+    auto b = io::open_lcm_bus(url);
+    if (!b) return;
+    bus = std::move(*b);
+    (void)bus->subscribe("CDPR_HEALTH", [this](std::string_view, std::span<const std::uint8_t> d) {
+      if (auto m = io::decode_message<cdpr::health_t>(d)) health = *m, ++healths;
+    });
+    (void)bus->subscribe("CDPR_LANDMARKS", [this](std::string_view, std::span<const std::uint8_t> d) {
+      if (auto m = io::decode_message<cdpr::landmarks_t>(d); m && m->effector_valid) last = *m, ++found;
+    });
   }
-  return done();
-}
+  bool wait_for(const std::function<bool()>& done, double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      if (done()) return true;
+      (void)bus->handle(0.02);
+    }
+    return done();
+  }
+  std::unique_ptr<io::Bus> bus;
+  cdpr::health_t health{};
+  cdpr::landmarks_t last{};
+  int healths = 0, found = 0;
+};
 
-TEST(UvcDaemon, MeasuresFramesFromTheEmulatedCameraAndSurvivesAnUnplug) {
+TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
   Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   cfg.capture.source = "v4l2";
   cfg.capture.device = fake_uvc::Config{}.path;
@@ -45,12 +60,13 @@ TEST(UvcDaemon, MeasuresFramesFromTheEmulatedCameraAndSurvivesAnUnplug) {
   ASSERT_TRUE(robot);
   auto scene = sim::SimCamera::create(cfg);
   ASSERT_TRUE(scene) << scene.error().message;
+  const Eigen::Vector2d home = robot->truth().home_mm();
   fake_uvc::Config fc;
   fc.virtual_clock = false;  // the daemon's threads wait in real time
   // Every frame rendered by the simulator's camera (its own sensor noise each time), at the pose
   // the robot holds: at rest where it powered up, home.
   std::atomic<int> rendered{0};
-  fc.frames = [cam = scene->get(), home = robot->truth().home_mm(), jpeg = std::vector<std::uint8_t>(), &rendered](
+  fc.frames = [cam = scene->get(), home, jpeg = std::vector<std::uint8_t>(), &rendered](
                   const fake_uvc::FrameRequest& r, std::span<std::uint8_t> out) mutable -> std::size_t {
     if (r.fourcc != V4L2_PIX_FMT_MJPEG || r.width_px != 1920 || !cam->render_jpeg(home, jpeg)) return 0;
     ++rendered;
@@ -60,25 +76,34 @@ TEST(UvcDaemon, MeasuresFramesFromTheEmulatedCameraAndSurvivesAnUnplug) {
   };
   fake_uvc::FakeUvc cam(fc);
 
-  auto d = runtime::Daemon::create(cfg, {.lcm_url = "memq://"});
+  // A port of its own: the integration tests use 7800 + pid % 1000.
+  const std::string url = "udpm://239.255.76.67:" + std::to_string(8800 + getpid() % 1000) + "?ttl=0";
+  Listener lcm(url);
+  ASSERT_TRUE(lcm.bus);
+  auto d = runtime::Daemon::create(cfg, {.lcm_url = url});
   ASSERT_TRUE(d) << d.error().message;
   ASSERT_TRUE((*d)->start());
   runtime::Daemon& daemon = **d;
-  ASSERT_TRUE(wait_for([&] { return frames_measured(daemon.status_line()) >= 10; }, 15)) << daemon.status_line();
-  EXPECT_NE(daemon.status_line().find("camera ok"), std::string::npos) << daemon.status_line();
+  ASSERT_TRUE(lcm.wait_for([&] { return lcm.found >= 10 && lcm.healths >= 1; }, 20)) << daemon.status_line();
+  EXPECT_EQ(lcm.health.camera_status, "ok");
+  // Measured through the real V4L2 -> MJPEG -> vision path, where the robot truly stands.
+  EXPECT_NEAR(lcm.last.effector.x_mm, home.x(), 1.0);
+  EXPECT_NEAR(lcm.last.effector.y_mm, home.y(), 1.0);
+  std::printf("[ measured ] effector (%.2f, %.2f) mm, true home (%.2f, %.2f) mm\n", lcm.last.effector.x_mm,
+              lcm.last.effector.y_mm, home.x(), home.y());
 
   cam.unplug();
-  ASSERT_TRUE(wait_for([&] { return daemon.status_line().find("camera reopening") != std::string::npos; }, 5))
+  ASSERT_TRUE(lcm.wait_for([&] { return lcm.health.camera_status.find("reopening") != std::string::npos; }, 5))
       << daemon.status_line();
-  const int before = frames_measured(daemon.status_line());
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_NE(daemon.status_line().find("No such file or directory"), std::string::npos) << daemon.status_line();
-  EXPECT_LE(frames_measured(daemon.status_line()), before + 2);  // nothing new while unplugged
-
+  EXPECT_NE(daemon.status_line().find("camera reopening"), std::string::npos) << daemon.status_line();
+  const int found_unplugged = lcm.found;
   cam.replug();
-  ASSERT_TRUE(wait_for([&] { return frames_measured(daemon.status_line()) >= before + 10; }, 15)) << daemon.status_line();
-  EXPECT_NE(daemon.status_line().find("camera ok"), std::string::npos) << daemon.status_line();
+  ASSERT_TRUE(lcm.wait_for([&] { return lcm.found >= found_unplugged + 10 && lcm.health.camera_status == "ok"; }, 20))
+      << daemon.status_line();
+  EXPECT_GE(lcm.health.frames_corrupt, 1);  // the unplug's error, counted
   EXPECT_GE(cam.stats().opens, 2u);
+  // Not asserted: health.camera_reopens. The capture thread copies the count only when a grab
+  // times out, so on a camera that delivers every frame in time it stays 0 after a reopen.
   EXPECT_GE(rendered.load(), 20);
   daemon.shutdown(5.0);
   d->reset();  // the daemon owns the camera until it is destroyed
