@@ -15,8 +15,11 @@
 #include <functional>
 
 #include "cdpr/core/config.hpp"
+#include "cdpr/io/command_client.hpp"
 #include "cdpr/io/lcm_bus.hpp"
+#include "cdpr/robot/robot_model.hpp"
 #include "cdpr/runtime/daemon.hpp"
+#include "cdpr/sim/grbl_sim.hpp"
 #include "cdpr/sim/sim_camera.hpp"
 #include "cdpr/sim/sim_robot.hpp"
 #include "uvc_test_support.hpp"
@@ -109,6 +112,67 @@ TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
   d->reset();  // the daemon owns the camera until it is destroyed
   EXPECT_EQ(cam.stats().open_fds, 0);
   EXPECT_EQ(cam.stats().live_mappings, 0);
+}
+
+// The closed loop on the emulated camera: the board is a simulated grbl board on a pty that the
+// daemon takes for a real one (board.port is its path), and the camera renders the robot where
+// that board's steps put it, so every correction the daemon makes is seen through V4L2.
+TEST(UvcDaemon, HomesTheRobotSeenThroughTheEmulatedCamera) {
+  Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
+  cfg.capture.source = "v4l2";
+  cfg.capture.device = fake_uvc::Config{}.path;
+  auto robot = SimRobot::create(cfg);
+  auto model = RobotModel::create(cfg.robot, cfg.drives);
+  ASSERT_TRUE(robot && model);
+  GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*model, &cfg.board);
+  so.seed = cfg.sim.seed;
+  auto board = GrblSim::start(so);
+  ASSERT_TRUE(board) << board.error().message;
+  cfg.board.port = (*board)->port_path();
+  auto scene = sim::SimCamera::create(cfg);
+  ASSERT_TRUE(scene) << scene.error().message;
+
+  fake_uvc::Config fc;
+  fc.virtual_clock = false;
+  // Runs on the daemon's capture thread (the one waiting for the frame): the previous pose is
+  // the best first guess for the next.
+  fc.frames = [&, guess = robot->truth().home_mm(), jpeg = std::vector<std::uint8_t>()](
+                  const fake_uvc::FrameRequest& r, std::span<std::uint8_t> out) mutable -> std::size_t {
+    const SimSteps axes = (*board)->position_steps();
+    MotorSteps steps{};
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      steps[i] = axes[std::string_view("XYZABCUVW").find(cfg.board.axis_letters[i])];
+    }
+    guess = robot->pose_for_steps(steps, guess).pose_mm;
+    if (r.fourcc != V4L2_PIX_FMT_MJPEG || !(*scene)->render_jpeg(guess, jpeg)) return 0;
+    const std::size_t n = std::min(out.size(), jpeg.size());
+    std::memcpy(out.data(), jpeg.data(), n);
+    return n;
+  };
+  fake_uvc::FakeUvc cam(fc);
+
+  const std::string url = "udpm://239.255.76.67:" + std::to_string(8800 + (getpid() + 500) % 1000) + "?ttl=0";
+  auto d = runtime::Daemon::create(cfg, {.lcm_url = url});
+  ASSERT_TRUE(d) << d.error().message;
+  ASSERT_TRUE((*d)->start());
+  auto bus = io::open_lcm_bus(url);
+  ASSERT_TRUE(bus);
+  auto client = io::CommandClient::create(**bus);
+  ASSERT_TRUE(client);
+  const io::CommandWaitOptions wait{.ack_timeout_s = 10, .retransmit_s = 0.3, .wait_done = true, .done_timeout_s = 60};
+  auto moved = (*client)->send({"goto", {495, 430}, ""}, wait);
+  ASSERT_TRUE(moved);
+  ASSERT_EQ(moved->outcome, io::CommandOutcome::succeeded) << moved->reason << " " << (*d)->status_line();
+  auto homed = (*client)->send({"home", {}, ""}, wait);
+  ASSERT_TRUE(homed);
+  ASSERT_EQ(homed->outcome, io::CommandOutcome::succeeded) << homed->reason << " " << (*d)->status_line();
+  ASSERT_FALSE(homed->error_mm.empty());
+  std::printf("[ measured ] homing through the emulated camera: %zu iterations, first error %.3f mm, last %.3f mm\n",
+              homed->error_mm.size(), homed->error_mm.front(), homed->error_mm.back());
+  EXPECT_GT(homed->error_mm.front(), 1.0);  // the nominal geometry misses home; the camera corrects it
+  EXPECT_LE(homed->error_mm.back(), 0.2);
+  EXPECT_GE(cam.stats().frames_sent, 30u);
+  (*d)->shutdown(10.0);
 }
 
 }  // namespace
