@@ -121,6 +121,10 @@ TEST(UvcDaemon, HomesTheRobotSeenThroughTheEmulatedCamera) {
   Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   cfg.capture.source = "v4l2";
   cfg.capture.device = fake_uvc::Config{}.path;
+  cfg.capture.fps = 15;  // the sim camera's rate: rendering 1080p at 30 fps would load a small machine
+  // Rendering, decoding and detecting share this process with the board's thread: on a loaded
+  // build machine that thread can starve for a while; a starved board is not what this tests.
+  cfg.board.response_timeout_s = 10;
   auto robot = SimRobot::create(cfg);
   auto model = RobotModel::create(cfg.robot, cfg.drives);
   ASSERT_TRUE(robot && model);

@@ -174,7 +174,11 @@ void Device::produce_locked(std::int64_t due_ns) {
   queued_.pop_front();
   Buffer& b = buffers_[index];
   const Mode& m = cfg_.modes[mode_index_];
-  const FrameRequest req{m.fourcc, m.width_px, m.height_px, bytes_per_line_, next_sequence_, due_ns};
+  // On the real clock a frame produced late (its consumer was busy) shows the scene as it is
+  // now, so it is stamped now: content and timestamp agree, as for an exposure. The virtual
+  // clock produces every frame at its due time.
+  const std::int64_t stamp_ns = cfg_.virtual_clock ? due_ns : std::max(due_ns, clock_ns_locked());
+  const FrameRequest req{m.fourcc, m.width_px, m.height_px, bytes_per_line_, next_sequence_, stamp_ns};
   scratch_.resize(sizeimage_locked());
   std::size_t n = std::min(cfg_.frames(req, scratch_), scratch_.size());
   std::span<const std::uint8_t> payload(scratch_.data(), n);
@@ -190,7 +194,7 @@ void Device::produce_locked(std::int64_t due_ns) {
   b.bytes_used = static_cast<std::uint32_t>(n);
   b.flags = flags;
   b.sequence = next_sequence_++;
-  b.timestamp_ns = due_ns;
+  b.timestamp_ns = stamp_ns;
   b.state = Buffer::State::done;
   done_.push_back(index);
   ++stats_.frames_sent;
