@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <thread>
 
 #include "cdpr/core/config.hpp"
 #include "cdpr/io/command_client.hpp"
@@ -114,69 +115,120 @@ TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
   EXPECT_EQ(cam.stats().live_mappings, 0);
 }
 
-// The closed loop on the emulated camera: the board is a simulated grbl board on a pty that the
-// daemon takes for a real one (board.port is its path), and the camera renders the robot where
-// that board's steps put it, so every correction the daemon makes is seen through V4L2.
-TEST(UvcDaemon, HomesTheRobotSeenThroughTheEmulatedCamera) {
+// The robot, its simulated board on a pty (taken by the daemon for a real one: board.port is
+// its path) and the emulated camera rendering the robot where that board's steps put it, so
+// every correction the daemon makes is seen through V4L2.
+Config closed_loop_config() {
   Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   cfg.capture.source = "v4l2";
   cfg.capture.device = fake_uvc::Config{}.path;
   cfg.capture.fps = 15;  // the sim camera's rate: rendering 1080p at 30 fps would load a small machine
+  cfg.capture.reopen_initial_s = 0.2;
   // Rendering, decoding and detecting share this process with the board's thread: on a loaded
   // build machine that thread can starve for a while; a starved board is not what this tests.
   cfg.board.response_timeout_s = 10;
-  auto robot = SimRobot::create(cfg);
-  auto model = RobotModel::create(cfg.robot, cfg.drives);
-  ASSERT_TRUE(robot && model);
-  GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*model, &cfg.board);
-  so.seed = cfg.sim.seed;
-  auto board = GrblSim::start(so);
-  ASSERT_TRUE(board) << board.error().message;
-  cfg.board.port = (*board)->port_path();
-  auto scene = sim::SimCamera::create(cfg);
-  ASSERT_TRUE(scene) << scene.error().message;
+  return cfg;
+}
 
-  fake_uvc::Config fc;
-  fc.virtual_clock = false;
-  // Runs on the daemon's capture thread (the one waiting for the frame): the previous pose is
-  // the best first guess for the next.
-  fc.frames = [&, guess = robot->truth().home_mm(), jpeg = std::vector<std::uint8_t>()](
-                  const fake_uvc::FrameRequest& r, std::span<std::uint8_t> out) mutable -> std::size_t {
-    const SimSteps axes = (*board)->position_steps();
-    MotorSteps steps{};
-    for (std::size_t i = 0; i < steps.size(); ++i) {
-      steps[i] = axes[std::string_view("XYZABCUVW").find(cfg.board.axis_letters[i])];
-    }
-    guess = robot->pose_for_steps(steps, guess).pose_mm;
-    if (r.fourcc != V4L2_PIX_FMT_MJPEG || !(*scene)->render_jpeg(guess, jpeg)) return 0;
-    const std::size_t n = std::min(out.size(), jpeg.size());
-    std::memcpy(out.data(), jpeg.data(), n);
-    return n;
-  };
-  fake_uvc::FakeUvc cam(fc);
+struct ClosedLoop {
+  ClosedLoop() {
+    auto model = RobotModel::create(cfg.robot, cfg.drives);
+    if (!robot || !model) return;
+    GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*model, &cfg.board);
+    so.seed = cfg.sim.seed;
+    auto b = GrblSim::start(so);
+    auto s = sim::SimCamera::create(cfg);
+    if (!b || !s) return;
+    board = std::move(*b);
+    scene = std::move(*s);
+    cfg.board.port = board->port_path();
+    fake_uvc::Config fc;
+    fc.virtual_clock = false;
+    fc.frames = [this, guess = robot->truth().home_mm(), jpeg = std::vector<std::uint8_t>()](
+                    const fake_uvc::FrameRequest& req, std::span<std::uint8_t> out) mutable -> std::size_t {
+      // The daemon's capture thread: the previous pose is the best first guess for the next.
+      const SimSteps axes = board->position_steps();
+      MotorSteps steps{};
+      for (std::size_t i = 0; i < steps.size(); ++i) {
+        steps[i] = axes[std::string_view("XYZABCUVW").find(cfg.board.axis_letters[i])];
+      }
+      guess = robot->pose_for_steps(steps, guess).pose_mm;
+      if (req.fourcc != V4L2_PIX_FMT_MJPEG || !scene->render_jpeg(guess, jpeg)) return 0;
+      const std::size_t n = std::min(out.size(), jpeg.size());
+      std::memcpy(out.data(), jpeg.data(), n);
+      return n;
+    };
+    cam = std::make_unique<fake_uvc::FakeUvc>(fc);
+    const std::string url = "udpm://239.255.76.67:" + std::to_string(8800 + (getpid() + 500) % 1000) + "?ttl=0";
+    auto dm = runtime::Daemon::create(cfg, {.lcm_url = url});
+    auto bs = io::open_lcm_bus(url);
+    if (!dm || !bs || !(*dm)->start()) return;
+    daemon = std::move(*dm);
+    bus = std::move(*bs);
+    if (auto c = io::CommandClient::create(*bus)) client = std::move(*c);
+  }
+  ~ClosedLoop() {
+    client.reset();
+    if (daemon) daemon->shutdown(10.0);
+    daemon.reset();  // before the camera and the board its threads use
+  }
+  io::CommandReply send(const std::string& name, std::vector<double> args, bool wait_done = true) {
+    const io::CommandWaitOptions wait{.ack_timeout_s = 10, .retransmit_s = 0.3, .wait_done = wait_done, .done_timeout_s = 60};
+    auto r = client->send({name, std::move(args), ""}, wait);
+    return r ? *r : io::CommandReply{};
+  }
 
-  const std::string url = "udpm://239.255.76.67:" + std::to_string(8800 + (getpid() + 500) % 1000) + "?ttl=0";
-  auto d = runtime::Daemon::create(cfg, {.lcm_url = url});
-  ASSERT_TRUE(d) << d.error().message;
-  ASSERT_TRUE((*d)->start());
-  auto bus = io::open_lcm_bus(url);
-  ASSERT_TRUE(bus);
-  auto client = io::CommandClient::create(**bus);
-  ASSERT_TRUE(client);
-  const io::CommandWaitOptions wait{.ack_timeout_s = 10, .retransmit_s = 0.3, .wait_done = true, .done_timeout_s = 60};
-  auto moved = (*client)->send({"goto", {495, 430}, ""}, wait);
-  ASSERT_TRUE(moved);
-  ASSERT_EQ(moved->outcome, io::CommandOutcome::succeeded) << moved->reason << " " << (*d)->status_line();
-  auto homed = (*client)->send({"home", {}, ""}, wait);
-  ASSERT_TRUE(homed);
-  ASSERT_EQ(homed->outcome, io::CommandOutcome::succeeded) << homed->reason << " " << (*d)->status_line();
-  ASSERT_FALSE(homed->error_mm.empty());
+  Config cfg = closed_loop_config();
+  Result<SimRobot> robot = SimRobot::create(cfg);
+  std::unique_ptr<GrblSim> board;
+  std::unique_ptr<sim::SimCamera> scene;
+  std::unique_ptr<fake_uvc::FakeUvc> cam;
+  std::unique_ptr<runtime::Daemon> daemon;
+  std::unique_ptr<io::Bus> bus;
+  std::unique_ptr<io::CommandClient> client;
+};
+
+TEST(UvcDaemon, HomesTheRobotSeenThroughTheEmulatedCamera) {
+  ClosedLoop loop;
+  ASSERT_TRUE(loop.client);
+  const io::CommandReply moved = loop.send("goto", {495, 430});
+  ASSERT_EQ(moved.outcome, io::CommandOutcome::succeeded) << moved.reason << " " << loop.daemon->status_line();
+  const io::CommandReply homed = loop.send("home", {});
+  ASSERT_EQ(homed.outcome, io::CommandOutcome::succeeded) << homed.reason << " " << loop.daemon->status_line();
+  ASSERT_FALSE(homed.error_mm.empty());
   std::printf("[ measured ] homing through the emulated camera: %zu iterations, first error %.3f mm, last %.3f mm\n",
-              homed->error_mm.size(), homed->error_mm.front(), homed->error_mm.back());
-  EXPECT_GT(homed->error_mm.front(), 1.0);  // the nominal geometry misses home; the camera corrects it
-  EXPECT_LE(homed->error_mm.back(), 0.2);
-  EXPECT_GE(cam.stats().frames_sent, 30u);
-  (*d)->shutdown(10.0);
+              homed.error_mm.size(), homed.error_mm.front(), homed.error_mm.back());
+  EXPECT_GT(homed.error_mm.front(), 1.0);  // the nominal geometry misses home; the camera corrects it
+  EXPECT_LE(homed.error_mm.back(), 0.2);
+  EXPECT_GE(loop.cam->stats().frames_sent, 30u);
+}
+
+bool wait_until(const std::function<bool()>& done, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!done() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  return done();
+}
+
+// What the daemon does today when the camera goes mid-path: the path goes on without it (the
+// correction holds), the camera is reopened, and the daemon takes commands again afterwards.
+TEST(UvcDaemon, AnUnplugMidPathIsSurvived) {
+  ClosedLoop loop;
+  ASSERT_TRUE(loop.client);
+  const io::CommandReply started = loop.send("circle", {470, 450, 50}, false);
+  ASSERT_EQ(started.outcome, io::CommandOutcome::accepted) << started.reason;
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  loop.cam->unplug();
+  ASSERT_TRUE(wait_until([&] { return loop.daemon->status_line().find("camera reopening") != std::string::npos; }, 5));
+  std::printf("[ observed ] camera unplugged mid-circle: %s\n", loop.daemon->status_line().c_str());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  loop.cam->replug();
+  ASSERT_TRUE(wait_until([&] { return loop.daemon->status_line().rfind("moving", 0) != 0; }, 40)) << loop.daemon->status_line();
+  std::printf("[ observed ] after the circle: %s\n", loop.daemon->status_line().c_str());
+  const io::CommandReply back = loop.send("goto", {470, 450});
+  EXPECT_EQ(back.outcome, io::CommandOutcome::succeeded) << back.reason << " " << loop.daemon->status_line();
+  EXPECT_TRUE(wait_until([&] { return loop.daemon->status_line().find("camera ok") != std::string::npos; }, 10))
+      << loop.daemon->status_line();
+  EXPECT_GE(loop.cam->stats().opens, 2u);
 }
 
 }  // namespace
