@@ -90,6 +90,12 @@ TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
   runtime::Daemon& daemon = **d;
   ASSERT_TRUE(lcm.wait_for([&] { return lcm.found >= 10 && lcm.healths >= 1; }, 20)) << daemon.status_line();
   EXPECT_EQ(lcm.health.camera_status, "ok");
+  // The driver's timestamps (CLOCK_MONOTONIC) are what the frame-to-state latency is taken from.
+  std::printf("[ measured ] health: %.1f fps captured, latency mean %.3f s max %.3f s\n", lcm.health.frame_rate_hz,
+              lcm.health.latency_mean_s, lcm.health.latency_max_s);
+  EXPECT_GT(lcm.health.frame_rate_hz, 10.0);  // the camera gives 30
+  EXPECT_GT(lcm.health.latency_mean_s, 0.0);
+  EXPECT_LT(lcm.health.latency_max_s, 1.0);
   // Measured through the real V4L2 -> MJPEG -> vision path, where the robot truly stands.
   EXPECT_NEAR(lcm.last.effector.x_mm, home.x(), 1.0);
   EXPECT_NEAR(lcm.last.effector.y_mm, home.y(), 1.0);
