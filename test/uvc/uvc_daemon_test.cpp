@@ -10,6 +10,7 @@
 #include <cdpr/health_t.hpp>
 #include <cdpr/landmarks_t.hpp>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -217,23 +218,37 @@ bool wait_until(const std::function<bool()>& done, double timeout_s) {
 
 // What the daemon does today when the camera goes mid-path: the path goes on without it (the
 // correction holds), the camera is reopened, and the daemon takes commands again afterwards.
-TEST(UvcDaemon, AnUnplugMidPathIsSurvived) {
+// The camera is unplugged mid-circle for longer than the controller tolerates losing the
+// landmarks: the daemon faults and stops, the camera is reopened after the replug, and the robot
+// stays stopped until told (clear), then moves again.
+TEST(UvcDaemon, AnUnplugMidPathFaultsStopsAndResumesOnlyWhenTold) {
   ClosedLoop loop;
   ASSERT_TRUE(loop.client);
+  // A path servoes only when the camera is delivering as it starts: wait for measurements.
+  auto frames_measured = [&] {
+    const std::string s = loop.daemon->status_line();
+    const std::size_t at = s.find(" frames measured");
+    const std::size_t from = s.rfind(' ', at - 1);
+    return at == std::string::npos || from == std::string::npos ? 0 : std::atoi(s.c_str() + from + 1);
+  };
+  ASSERT_TRUE(wait_until([&] { return frames_measured() >= 5; }, 10)) << loop.daemon->status_line();
   const io::CommandReply started = loop.send("circle", {470, 450, 50}, false);
   ASSERT_EQ(started.outcome, io::CommandOutcome::accepted) << started.reason;
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
   loop.cam->unplug();
   ASSERT_TRUE(wait_until([&] { return loop.daemon->status_line().find("camera reopening") != std::string::npos; }, 5));
+  ASSERT_TRUE(wait_until([&] { return loop.daemon->status_line().rfind("fault", 0) == 0; }, 10))
+      << loop.daemon->status_line();
   std::printf("[ observed ] camera unplugged mid-circle: %s\n", loop.daemon->status_line().c_str());
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   loop.cam->replug();
-  ASSERT_TRUE(wait_until([&] { return loop.daemon->status_line().rfind("moving", 0) != 0; }, 40)) << loop.daemon->status_line();
-  std::printf("[ observed ] after the circle: %s\n", loop.daemon->status_line().c_str());
+  ASSERT_TRUE(wait_until([&] { return loop.daemon->status_line().find("camera ok") != std::string::npos; }, 10))
+      << loop.daemon->status_line();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(loop.daemon->status_line().rfind("fault", 0), 0u) << "resumed by itself: " << loop.daemon->status_line();
+  EXPECT_EQ(loop.send("goto", {470, 450}).outcome, io::CommandOutcome::refused) << "moves only after clear";
+  EXPECT_EQ(loop.send("clear", {}).outcome, io::CommandOutcome::succeeded) << loop.daemon->status_line();
   const io::CommandReply back = loop.send("goto", {470, 450});
   EXPECT_EQ(back.outcome, io::CommandOutcome::succeeded) << back.reason << " " << loop.daemon->status_line();
-  EXPECT_TRUE(wait_until([&] { return loop.daemon->status_line().find("camera ok") != std::string::npos; }, 10))
-      << loop.daemon->status_line();
   EXPECT_GE(loop.cam->stats().opens, 2u);
 }
 
