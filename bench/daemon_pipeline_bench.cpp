@@ -83,14 +83,16 @@ void BM_Stage_ControlTick(benchmark::State& state) {
   runtime::LinkChannel channel;
   runtime::LinkProxy proxy(channel, 0.1);
   Controller ctl(f.cfg, *RobotModel::create(f.cfg.robot, f.cfg.drives), proxy);
-  EffectorMeasurement m;
+  ControllerInput in;
+  EffectorMeasurement& m = in.latest;
   m.found = true;
   m.pose_mm = Eigen::Vector2d(470, 450);
   double t = 1.0;
   for (auto _ : state) {
     ++m.generation;
     m.frame_time_s = t - 0.03;
-    ctl.tick(t, m);
+    in.now_s = t;
+    (void)ctl.tick(in);
     t += 0.002;
     benchmark::DoNotOptimize(ctl.status().measured_mm);
   }
@@ -127,7 +129,8 @@ void BM_Project_FrameToState(benchmark::State& state) {
   s.target_steps.assign(4, 0);
   s.reported_steps.assign(4, 0);
   std::vector<std::uint8_t> out(512);
-  EffectorMeasurement m;
+  ControllerInput in;
+  EffectorMeasurement& m = in.latest;
   double t = 1.0;
   std::size_t i = 0;
   for (auto _ : state) {
@@ -137,7 +140,8 @@ void BM_Project_FrameToState(benchmark::State& state) {
     m.found = r.ok && r.has_effector;
     m.pose_mm = Eigen::Vector2d(r.effector.position_mm.x, r.effector.position_mm.y);
     m.frame_time_s = t;
-    ctl.tick(t, m);
+    in.now_s = t;
+    (void)ctl.tick(in);
     t += 0.002;
     s.measured = {ctl.status().measured_mm.x(), ctl.status().measured_mm.y()};
     benchmark::DoNotOptimize(s.encode(out.data(), 0, static_cast<int>(out.size())));

@@ -12,7 +12,8 @@
 #include <ctime>
 #include <vector>
 
-#include "cdpr/control/fixed_rate_loop.hpp"
+#include "cdpr/io/frame_source.hpp"
+#include "cdpr/runtime/fixed_rate_loop.hpp"
 
 namespace {
 
@@ -21,8 +22,8 @@ constexpr int kTicks = 1000;
 constexpr std::int64_t kPeriodNs = 2'000'000;
 
 void busy_work(std::int64_t ns) {
-  const std::int64_t end = cdpr::monotonic_ns() + ns;
-  while (cdpr::monotonic_ns() < end) {
+  const std::int64_t end = cdpr::io::monotonic_now_ns() + ns;
+  while (cdpr::io::monotonic_now_ns() < end) {
   }
 }
 
@@ -50,13 +51,13 @@ void BM_FixedRateLoopAbsolute(benchmark::State& state) {
   const std::int64_t work_ns = state.range(0) * 1000;
   std::vector<std::int64_t> wake;
   wake.reserve(kTicks);
-  cdpr::LoopStats last;
+  cdpr::runtime::LoopStats last;
   for (auto _ : state) {
     wake.clear();
-    cdpr::FixedRateLoop loop(kRateHz);
+    cdpr::runtime::FixedRateLoop loop(kRateHz);
     for (int i = 0; i < kTicks; ++i) {
       loop.wait_next();
-      wake.push_back(cdpr::monotonic_ns());
+      wake.push_back(cdpr::io::monotonic_now_ns());
       busy_work(work_ns);
       loop.work_done();
     }
@@ -74,7 +75,7 @@ void BM_RelativeSleepBaseline(benchmark::State& state) {
   for (auto _ : state) {
     wake.clear();
     for (int i = 0; i < kTicks; ++i) {
-      wake.push_back(cdpr::monotonic_ns());
+      wake.push_back(cdpr::io::monotonic_now_ns());
       busy_work(work_ns);
       timespec ts{0, static_cast<long>(kPeriodNs)};
       nanosleep(&ts, nullptr);  // the naive loop: sleep one period after the work

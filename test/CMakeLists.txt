@@ -41,6 +41,19 @@ foreach(dir ${test_dirs})
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
+# The blocking motion run (runtime::run_motion) and the calibration worker drive the motion-loop,
+# controller and link tests.
+foreach(exe cdpr_control_tests cdpr_io_tests)
+  if(TARGET ${exe} AND TARGET cdpr_runtime)
+    target_link_libraries(${exe} PRIVATE cdpr_runtime)
+  endif()
+endforeach()
+
+# pipeline_alloc_test interposes pthread_mutex_lock: the shared libraries' calls must reach it.
+if(TARGET cdpr_runtime_tests)
+  target_link_options(cdpr_runtime_tests PRIVATE -Wl,--export-dynamic-symbol=pthread_mutex_lock)
+endif()
+
 # The scene renderer's tests check it against OpenCV itself (cv::projectPoints, JPEG decoding).
 if(TARGET cdpr_sim_tests)
   find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)

@@ -17,6 +17,7 @@
 #include "cdpr/io/grbl_link.hpp"
 #include "cdpr/io/grbl_settings.hpp"
 #include "cdpr/robot/robot_model.hpp"
+#include "cdpr/runtime/motion_run.hpp"
 
 namespace cdpr::cli {
 
@@ -102,7 +103,7 @@ void stream(Session& s, Path path, const BoardArgs& a, Context& ctx) {
   auto old_int = std::signal(SIGINT, on_board_signal);
   auto old_term = std::signal(SIGTERM, on_board_signal);
   MotionLoop loop(*s.link, s.cfg.control);
-  const MotionRunReport rep = loop.run(traj->segments(), a.timeout_s, &g_interrupted);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj->segments(), a.timeout_s, &g_interrupted);
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "cdpr/core/atomic_file.hpp"
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/camera_calibration.hpp"
 #include "cdpr/calib/geometry_calibration.hpp"
@@ -68,7 +69,7 @@ void run_camera(const CameraArgs& a, Context& ctx) {
   o.max_view_error_px = a.max_view_error_px;
   auto cal = calib::calibrate_camera(a.images, o);
   if (!cal) throw UsageError(cal.error().message);
-  if (auto w = calib::write_file_atomically(a.out, calib::format_camera_yaml(*cal)); !w) {
+  if (auto w = write_file_atomically(a.out, calib::format_camera_yaml(*cal)); !w) {
     throw UsageError(w.error().message);
   }
   nlohmann::json views = nlohmann::json::array();
@@ -118,7 +119,7 @@ void run_geometry(const GeometryArgs& a, Context& ctx) {
   if (cal->usable || a.force) {
     auto text = calib::format_calibration_yaml(*cal);
     if (text) {
-      if (auto w = calib::write_file_atomically(a.out, *text); !w) throw UsageError(w.error().message);
+      if (auto w = write_file_atomically(a.out, *text); !w) throw UsageError(w.error().message);
       j["out"] = a.out;
     } else {
       j["write_error"] = text.error().message;

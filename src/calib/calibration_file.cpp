@@ -1,10 +1,5 @@
 #include "cdpr/calib/calibration_file.hpp"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <fmt/format.h>
@@ -44,8 +39,6 @@ bool all_finite(const GeometryCalibration& c) {
   return ok;
 }
 
-std::string errno_text() { return std::strerror(errno); }
-
 }  // namespace
 
 Result<std::string> format_calibration_yaml(const GeometryCalibration& c) {
@@ -84,44 +77,6 @@ Result<std::string> format_calibration_yaml(const GeometryCalibration& c) {
   for (std::size_t i = 0; i < c.undetermined.size(); ++i) y += (i ? ", " : "") + quoted(c.undetermined[i]);
   y += "]\n";
   return y;
-}
-
-Result<void> write_file_atomically(const std::string& path, const std::string& contents) {
-  if (path.empty()) return fail("no output path");
-  std::string tmpl = path + ".tmp-XXXXXX";
-  const int fd = ::mkstemp(tmpl.data());
-  if (fd < 0) return fail(path + ": cannot create a temporary file: " + errno_text());
-  auto abandon = [&](const std::string& what) {
-    const std::string reason = path + ": " + what + ": " + errno_text();
-    ::close(fd);
-    ::unlink(tmpl.c_str());
-    return fail(reason);
-  };
-  std::size_t done = 0;
-  while (done < contents.size()) {
-    const ssize_t n = ::write(fd, contents.data() + done, contents.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return abandon("write failed");
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fchmod(fd, 0644) != 0) return abandon("chmod failed");
-  if (::fsync(fd) != 0) return abandon("fsync failed");
-  if (::close(fd) != 0) {
-    ::unlink(tmpl.c_str());
-    return fail(path + ": close failed: " + errno_text());
-  }
-  if (::rename(tmpl.c_str(), path.c_str()) != 0) {
-    const std::string reason = path + ": rename failed: " + errno_text();
-    ::unlink(tmpl.c_str());
-    return fail(reason);
-  }
-  // The rename is durable only once the folder's entry is on disk.
-  const int dir = ::open(directory_of(path).c_str(), O_RDONLY | O_DIRECTORY);
-  if (dir >= 0) {
-    ::fsync(dir);
-    ::close(dir);
-  }
-  return {};
 }
 
 }  // namespace cdpr::calib

@@ -1,7 +1,6 @@
 #include "cdpr/control/controller.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include "cdpr/calib/calibration_file.hpp"
@@ -67,10 +66,6 @@ void Controller::to_board_axes(std::vector<CableSegment>& segments) const {
   }
 }
 
-Controller::~Controller() {
-  if (solve_.valid()) solve_.wait();
-}
-
 Result<void> Controller::check_can_move() const {
   switch (status_.mode) {
     case Mode::idle:
@@ -84,11 +79,39 @@ Result<void> Controller::check_can_move() const {
 }
 
 CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
+  switch (cmd.kind) {
+    case CommandKind::stop:
+    case CommandKind::estop:
+    case CommandKind::clear:
+      return submit_immediate(cmd, now_s);
+    default:
+      break;
+  }
   CommandAck ack{cmd.id, false, {}};
-  auto refuse = [&](std::string why) {
-    ack.reason = std::move(why);
+  if (auto ok = check_can_move(); !ok) {
+    ack.reason = ok.error().message;
     return ack;
-  };
+  }
+  const bool will_servo = cmd.kind != CommandKind::home && cmd.kind != CommandKind::calibrate &&
+                          status_.measured_valid && status_.measurement_age_s < cfg_.servo.lost_timeout_s;
+  // Paths are planned where the effector is: with the visual correction that is the planned pose
+  // (the correction maps it to what the board is told); without it, the commanded pose.
+  const Eigen::Vector2d from = will_servo ? status_.planned_mm : status_.commanded_mm;
+  Result<Path> path = plan_command(cmd, from);
+  if (!path) {
+    ack.reason = path.error().message;
+    return ack;
+  }
+  if (auto r = start_job(cmd, *path, will_servo, now_s); !r) {
+    ack.reason = r.error().message;
+    return ack;
+  }
+  ack.accepted = true;
+  return ack;
+}
+
+CommandAck Controller::submit_immediate(const ControllerCommand& cmd, double now_s) {
+  CommandAck ack{cmd.id, true, {}};
   switch (cmd.kind) {
     case CommandKind::stop:
       if (phase_ == Phase::streaming) loop_.request_stop();
@@ -98,79 +121,72 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
           finish(false, "stopped");
         }
       }
-      ack.accepted = true;
       return ack;
     case CommandKind::estop:
       loop_.request_emergency_stop();
       enter_fault("emergency stop");
-      ack.accepted = true;
       return ack;
-    case CommandKind::clear:
-      if (status_.mode != Mode::fault) return refuse("nothing to clear: not in fault");
-      loop_.request_clear_fault();
-      loop_.tick(now_s);
-      if (link_.snapshot().fault != LinkFault::none || loop_.state() == MotionLoopState::fault) {
-        return refuse("fault not cleared: " + (loop_.error().empty() ? link_.snapshot().fault_reason : loop_.error()));
-      }
-      status_.mode = Mode::idle;
-      status_.fault_reason.clear();
-      status_.homed = false;  // a reset may have lost the position: home again
-      pose_synced_ = false;
-      ack.accepted = true;
-      return ack;
-    default:
+    default:  // clear
       break;
   }
+  ack.accepted = false;
+  if (status_.mode != Mode::fault) {
+    ack.reason = "nothing to clear: not in fault";
+    return ack;
+  }
+  loop_.request_clear_fault();
+  loop_.tick(now_s);
+  if (link_.snapshot().fault != LinkFault::none || loop_.state() == MotionLoopState::fault) {
+    ack.reason = "fault not cleared: " + (loop_.error().empty() ? link_.snapshot().fault_reason : loop_.error());
+    return ack;
+  }
+  status_.mode = Mode::idle;
+  status_.fault_reason.clear();
+  status_.homed = false;  // a reset may have lost the position: home again
+  pose_synced_ = false;
+  ack.accepted = true;
+  return ack;
+}
 
-  if (auto ok = check_can_move(); !ok) return refuse(ok.error().message);
-  const bool will_servo = cmd.kind != CommandKind::home && cmd.kind != CommandKind::calibrate &&
-                          status_.measured_valid && status_.measurement_age_s < cfg_.servo.lost_timeout_s;
-  // Paths are planned where the effector is: with the visual correction that is the planned pose
-  // (the correction maps it to what the board is told); without it, the commanded pose.
-  const Eigen::Vector2d from = will_servo ? status_.planned_mm : status_.commanded_mm;
-  Result<Path> path = fail("no path");
+Result<Path> Controller::plan_command(const ControllerCommand& cmd, const Eigen::Vector2d& from) {
+  const auto at = [&](std::size_t i) { return Eigen::Vector2d(cmd.args[i], cmd.args[i + 1]); };
+  const auto approached = [&](Result<Path> p) -> Result<Path> {
+    if (!p) return p;
+    return with_approach(from, *p);
+  };
   switch (cmd.kind) {
     case CommandKind::home:
-      path = make_line(from, model_.home_mm());
-      break;
+      return make_line(from, model_.home_mm());
     case CommandKind::go_to:
-      path = make_line(from, Eigen::Vector2d(cmd.args[0], cmd.args[1]));
-      break;
+      return make_line(from, at(0));
     case CommandKind::line:
-      path = with_approach(from, make_line(Eigen::Vector2d(cmd.args[0], cmd.args[1]), Eigen::Vector2d(cmd.args[2], cmd.args[3])));
-      break;
+      return with_approach(from, make_line(at(0), at(2)));
     case CommandKind::circle:
-      path = make_circle(Eigen::Vector2d(cmd.args[0], cmd.args[1]), cmd.args[2]);
-      if (path) path = with_approach(from, *path);
-      break;
+      return approached(make_circle(at(0), cmd.args[2]));
     case CommandKind::square:
-      path = make_square(Eigen::Vector2d(cmd.args[0], cmd.args[1]), cmd.args[2]);
-      if (path) path = with_approach(from, *path);
-      break;
+      return approached(make_square(at(0), cmd.args[2]));
     case CommandKind::path: {
       auto points = read_polyline_csv(cmd.text);
-      if (!points) return refuse(points.error().message);
-      path = make_polyline(*points);
-      if (path) path = with_approach(from, *path);
-      break;
+      if (!points) return fail(points.error().message);
+      return approached(make_polyline(*points));
     }
     case CommandKind::calibrate: {
       const int count = cmd.args.empty() ? cfg_.servo.calibration_poses : static_cast<int>(cmd.args[0]);
       auto poses = calib::plan_calibration_poses(model_, cfg_.calibration, count, false);
-      if (!poses) return refuse("cannot plan calibration poses: " + poses.error().message);
+      if (!poses) return fail("cannot plan calibration poses: " + poses.error().message);
       calibration_poses_ = std::move(*poses);
       order_for_travel(calibration_poses_, from);
       samples_.clear();
       calibration_state_ = 0;
       calibration_returning_ = false;
-      path = make_line(from, calibration_poses_.front());
-      break;
+      return make_line(from, calibration_poses_.front());
     }
     default:
-      return refuse("unsupported command");
+      return fail("unsupported command");
   }
-  if (!path) return refuse(path.error().message);
+}
 
+Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& path, bool will_servo, double now_s) {
   const Mode mode = cmd.kind == CommandKind::home        ? Mode::homing
                     : cmd.kind == CommandKind::calibrate ? Mode::calibrating
                                                          : Mode::moving;
@@ -190,14 +206,13 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
   }
   status_.calibration_pose = 0;
   status_.calibration_poses = mode == Mode::calibrating ? static_cast<int>(calibration_poses_.size()) : 0;
-  if (auto r = start_move(*path, now_s); !r) {
+  if (auto r = start_move(path, now_s); !r) {
     status_.mode = previous;
     status_.active_id = 0;
     homing_.reset();
-    return refuse(r.error().message);
+    return r;
   }
-  ack.accepted = true;
-  return ack;
+  return {};
 }
 
 Result<void> Controller::start_move(const Path& path, double now_s) {
@@ -315,7 +330,9 @@ void Controller::sync_pose_from_board() {
   pose_synced_ = true;
 }
 
-void Controller::tick(double now_s, const EffectorMeasurement& m) {
+ControllerOutput Controller::tick(const ControllerInput& in) {
+  const double now_s = in.now_s;
+  const EffectorMeasurement& m = in.latest;
   const bool fresh = m.generation != status_.measurement_generation;
   if (fresh) {
     status_.measurement_generation = m.generation;
@@ -339,70 +356,100 @@ void Controller::tick(double now_s, const EffectorMeasurement& m) {
   }
   if (status_.mode != Mode::fault && link_.snapshot().fault != LinkFault::none) {
     enter_fault(link_.snapshot().fault_reason);
+  } else {
+    sync_pose_from_board();
+    switch (phase_) {
+      case Phase::settling:
+      case Phase::measuring:
+        measure_tick(m, now_s);
+        break;
+      case Phase::solving:
+        if (in.solved && in.solved->id == awaited_id_) on_solved(in.solved->result);
+        break;
+      case Phase::writing:
+        if (in.calibration_written && in.calibration_written->id == awaited_id_) on_written(in.calibration_written->result);
+        break;
+      default:
+        break;
+    }
+  }
+  ControllerOutput out{status_, std::move(requests_)};
+  requests_ = ControllerRequests{};
+  return out;
+}
+
+void Controller::measure_tick(const EffectorMeasurement& m, double now_s) {
+  Eigen::Vector2d mean;
+  double sigma = 0;
+  if (collect_measurement(m, now_s, mean, sigma)) {
+    after_measurement(mean, sigma, true, now_s);
+  } else if (now_s > measure_deadline_s_) {
+    after_measurement(Eigen::Vector2d::Zero(), 0, false, now_s);
+  }
+}
+
+void Controller::on_solved(const Result<calib::GeometryCalibration>& result) {
+  phase_ = Phase::none;
+  status_.mode = Mode::holding;
+  if (!result) {
+    finish(false, "calibration failed: " + result.error().message);
     return;
   }
-  sync_pose_from_board();
-
-  switch (phase_) {
-    case Phase::settling:
-    case Phase::measuring: {
-      Eigen::Vector2d mean;
-      double sigma = 0;
-      if (collect_measurement(m, now_s, mean, sigma)) {
-        after_measurement(mean, sigma, true, now_s);
-      } else if (now_s > measure_deadline_s_) {
-        after_measurement(Eigen::Vector2d::Zero(), 0, false, now_s);
-      }
-      break;
-    }
-    case Phase::solving:
-      if (solve_.valid() && solve_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
-        auto result = solve_.get();
-        phase_ = Phase::none;
-        status_.mode = Mode::holding;
-        if (!result) {
-          finish(false, "calibration failed: " + result.error().message);
-          break;
-        }
-        last_calibration_ = *result;
-        if (!samples_out_.empty()) (void)calib::write_file_atomically(samples_out_, calib::format_samples_csv(samples_));
-        auto estimate = RobotModel::create(result->robot, result->drives);
-        if (!estimate) {
-          finish(false, "calibration not applied: " + estimate.error().message);
-          break;
-        }
-        double change = 0;
-        for (int i = 0; i < kCables; ++i) {
-          const auto k = static_cast<std::size_t>(i);
-          change = std::max(change, (estimate->robot().anchors_mm[k] - model_.robot().anchors_mm[k]).norm());
-        }
-        status_.calibration_change_mm = change;
-        if (!result->usable) {
-          std::string why = "calibration not applied:";
-          for (const auto& r : result->reasons) why += " " + r + ";";
-          finish(false, why);
-          break;
-        }
-        if (!calibration_out_.empty()) {
-          auto text = calib::format_calibration_yaml(*result);
-          if (!text) {
-            finish(false, "calibration not applied: " + text.error().message);
-            break;
-          }
-          if (auto w = calib::write_file_atomically(calibration_out_, *text); !w) {
-            finish(false, "calibration not applied: " + w.error().message);
-            break;
-          }
-        }
-        use_model(std::move(*estimate));
-        status_.homed = false;
-        ++status_.calibration_generation;
-        finish(true, "");
-      }
-      break;
-    default:
-      break;
+  last_calibration_ = *result;
+  if (!samples_out_.empty()) {
+    requests_.samples = FileWriteRequest{++last_request_id_, samples_out_, calib::format_samples_csv(samples_)};
   }
+  auto estimate = RobotModel::create(result->robot, result->drives);
+  if (!estimate) {
+    finish(false, "calibration not applied: " + estimate.error().message);
+    return;
+  }
+  double change = 0;
+  for (int i = 0; i < kCables; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    change = std::max(change, (estimate->robot().anchors_mm[k] - model_.robot().anchors_mm[k]).norm());
+  }
+  status_.calibration_change_mm = change;
+  if (!result->usable) {
+    std::string why = "calibration not applied:";
+    for (const auto& r : result->reasons) why += " " + r + ";";
+    finish(false, why);
+    return;
+  }
+  if (calibration_out_.empty()) {
+    apply_calibration(std::move(*estimate));
+    return;
+  }
+  auto text = calib::format_calibration_yaml(*result);
+  if (!text) {
+    finish(false, "calibration not applied: " + text.error().message);
+    return;
+  }
+  // Applied once the file is on disk: still calibrating until then, so nothing else can start.
+  requests_.calibration = FileWriteRequest{++last_request_id_, calibration_out_, std::move(*text)};
+  awaited_id_ = last_request_id_;
+  written_model_.emplace(std::move(*estimate));
+  status_.mode = Mode::calibrating;
+  phase_ = Phase::writing;
+}
+
+void Controller::on_written(const Result<void>& result) {
+  phase_ = Phase::none;
+  status_.mode = Mode::holding;
+  std::optional<RobotModel> estimate = std::move(written_model_);
+  written_model_.reset();
+  if (!result) {
+    finish(false, "calibration not applied: " + result.error().message);
+    return;
+  }
+  apply_calibration(std::move(*estimate));
+}
+
+void Controller::apply_calibration(RobotModel estimate) {
+  use_model(std::move(estimate));
+  status_.homed = false;
+  ++status_.calibration_generation;
+  finish(true, "");
 }
 
 void Controller::stream_tick(double now_s) {
@@ -606,14 +653,10 @@ void Controller::after_measurement(const Eigen::Vector2d& mean, double sigma, bo
 }
 
 void Controller::start_solve() {
-  {
-    // Solve off the control thread: Ceres takes tens of milliseconds.
-    phase_ = Phase::solving;
-    solve_ = std::async(std::launch::async, [robot = model_.robot(), drives = model_.drives(), cal = cfg_.calibration,
-                                             samples = samples_] {
-      return calib::calibrate_geometry(robot, drives, cal, samples);
-    });
-  }
+  // Solved off the control thread (the driver's worker): Ceres takes tens of milliseconds.
+  phase_ = Phase::solving;
+  requests_.solve = SolveRequest{++last_request_id_, model_.robot(), model_.drives(), cfg_.calibration, samples_};
+  awaited_id_ = last_request_id_;
 }
 
 void Controller::use_model(RobotModel m) {

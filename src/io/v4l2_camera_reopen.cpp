@@ -70,12 +70,19 @@ Result<GrabStatus> ReopeningSource::grab(FrameBuffer& into, double timeout_s) {
 
 std::string ReopeningSource::describe() const { return source_ ? source_->describe() : "camera (closed)"; }
 
-std::string ReopeningSource::status() const {
-  if (source_) return "ok";
-  if (last_error_.empty()) return "opening";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "reopening in %.1f s: ", std::max(0.0, next_attempt_s_ - clock_.now_s()));
-  return buf + last_error_;
+SourceStatus ReopeningSource::status() const {
+  SourceStatus s;
+  s.reopens = reopens_;
+  s.watches_silence = true;
+  if (source_) return s;
+  if (last_error_.empty()) {
+    s.state = SourceStatus::State::opening;
+    return s;
+  }
+  s.state = SourceStatus::State::reopening;
+  s.seconds = std::max(0.0, next_attempt_s_ - clock_.now_s());
+  s.set_detail(last_error_);
+  return s;
 }
 
 }  // namespace cdpr::io

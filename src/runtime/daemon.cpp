@@ -1,5 +1,7 @@
 #include "cdpr/runtime/daemon.hpp"
 
+#include <pthread.h>
+
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -67,10 +69,11 @@ Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
   return p.pose_mm;
 }
 
-Daemon::Impl::Impl(const Config& c, const DaemonOptions& o)
-    : cfg(c), options(o), control_stats(1.0 / c.control.loop_rate_hz) {}
+Daemon::Impl::Impl(const Config& c, const DaemonOptions& o) : cfg(c), options(o) {}
 
 Daemon::Impl::~Impl() = default;
+
+void name_this_thread(const char* name) { pthread_setname_np(pthread_self(), name); }
 
 void Daemon::Impl::join_all() {
   for (std::thread* t : {&control_thread, &capture_thread, &vision_thread, &link_thread, &lcm_thread}) {
@@ -120,7 +123,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
   auto source = open_source(*d);
   if (!source) return fail("camera: " + source.error().message);
   d->source = std::move(*source);
-  d->camera_status.set("ok");
+  d->camera_text.set("ok");
 
   std::optional<vision::CameraIntrinsics> intrinsics;
   if (!cfg.camera.intrinsics_file.empty()) {
@@ -135,9 +138,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
   auto pool = io::FramePool::create(cfg.capture.buffers, std::max(cfg.capture.width_px, 1920),
                                     std::max(cfg.capture.height_px, 1080));
   if (!pool) return fail("frame pool: " + pool.error().message);
-  d->pool = std::move(*pool);
-  // Two buffers stay outside the ring: the one being captured and the one being measured.
-  d->frames = std::make_unique<SpscRing<std::uint32_t>>(static_cast<std::size_t>(cfg.capture.buffers - 2));
+  d->pipe = std::make_unique<Pipeline>(std::move(*pool), 1.0 / cfg.control.loop_rate_hz);
   return std::unique_ptr<Daemon>(new Daemon(std::move(d)));
 }
 
@@ -145,7 +146,7 @@ Result<void> Daemon::start() {
   Impl& d = *impl_;
   if (d.control_thread.joinable()) return fail("daemon already started");
   d.start_ns = io::monotonic_now_ns();
-  d.lcm_thread = std::thread([&d] { d.run_lcm(); });
+  d.lcm_thread = std::thread([&d] { d.run_telemetry(); });
   d.link_thread = std::thread([&d] { d.run_link(); });
   d.control_thread = std::thread([&d] { d.run_control(); });
   d.vision_thread = std::thread([&d] { d.run_vision(); });
@@ -166,19 +167,19 @@ void Daemon::shutdown(double timeout_s) {
   d.stop_control.store(true);
   if (d.control_thread.joinable()) d.control_thread.join();
   d.stop_pipeline.store(true);
-  d.frames_ready.fetch_add(1);
-  d.frames_ready.notify_all();
+  d.pipe->frames_ready.fetch_add(1);
+  d.pipe->frames_ready.notify_all();
   d.join_all();
 }
 
-std::uint64_t Daemon::control_heartbeat() const { return impl_->heartbeat.load(std::memory_order_relaxed); }
+std::uint64_t Daemon::control_heartbeat() const { return impl_->pipe->heartbeat.load(std::memory_order_relaxed); }
 
 std::string Daemon::status_line() const {
   const Impl& d = *impl_;
-  std::string s = to_string(static_cast<Mode>(d.mode.load()));
+  std::string s = to_string(static_cast<Mode>(d.pipe->mode.load()));
   s.append(", ");
-  s.append(std::to_string(d.frames_processed.load())).append(" frames measured, camera ");
-  s.append(d.camera_status.get()).append(", link ").append(d.link_status.get());
+  s.append(std::to_string(d.pipe->frames_processed.load())).append(" frames measured, camera ");
+  s.append(d.camera_text.get()).append(", link ").append(d.link_status.get());
   return s;
 }
 

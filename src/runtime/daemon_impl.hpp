@@ -1,5 +1,7 @@
-// The daemon's state shared by its threads (runtime/daemon.hpp). Each thread's loop lives in
-// its own file: daemon_capture.cpp (capture + vision), daemon_control.cpp, daemon_lcm.cpp.
+// The daemon's state shared by its threads (runtime/daemon.hpp). The frame path's hand-overs
+// and counters are the Pipeline (runtime/pipeline.hpp); each thread's body lives in its own
+// file: capture_stage.cpp, vision_stage.cpp, control_thread.cpp (ControlStage in
+// control_stage.cpp), link_thread.cpp, telemetry_thread.cpp.
 #pragma once
 
 #include <atomic>
@@ -10,19 +12,14 @@
 #include <string>
 #include <thread>
 
-#include "cdpr/control/controller.hpp"
-#include "cdpr/io/frame_pool.hpp"
 #include "cdpr/io/frame_source.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/runtime/daemon.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
-#include "cdpr/runtime/spsc_queue.hpp"
-#include "cdpr/runtime/spsc_ring.hpp"
+#include "cdpr/runtime/pipeline.hpp"
 #include "cdpr/runtime/thread_stats.hpp"
-#include "cdpr/runtime/triple_buffer.hpp"
 #include "cdpr/vision/detector.hpp"
-#include "daemon_samples.hpp"
 
 namespace cdpr {
 class GrblSim;
@@ -32,7 +29,9 @@ class SimRobot;
 
 namespace cdpr::runtime {
 
-/// A status string written by one thread and read by others (rare; a mutex is fine here).
+/// A status text written by one thread and read by others, off the frame path: the link
+/// thread on a state change, the telemetry thread when the camera status changed; read by the
+/// telemetry thread and systemd's STATUS= line. A mutex is fine here.
 class SharedText {
  public:
   void set(std::string s) {
@@ -48,6 +47,9 @@ class SharedText {
   mutable std::mutex m_;
   std::string text_;
 };
+
+/// Names the calling thread (`top -H`, profilers); at most 15 characters.
+void name_this_thread(const char* name);
 
 struct Daemon::Impl {
   Impl(const Config& c, const DaemonOptions& o);
@@ -65,37 +67,17 @@ struct Daemon::Impl {
   std::unique_ptr<GrblLink> link;
   std::unique_ptr<io::FrameSource> source;
   std::unique_ptr<io::Bus> bus;
-  SharedText camera_status{};
-  std::atomic<std::uint64_t> camera_reopens{0};
 
-  // Pipeline.
-  std::unique_ptr<io::FramePool> pool;
-  std::unique_ptr<SpscRing<std::uint32_t>> frames;  // capture -> vision
-  std::atomic<std::uint64_t> frames_ready{0};       // bumped and notified per pushed frame
-  TripleBuffer<EffectorMeasurement> measurement;    // vision -> control
-  SpscQueue<LandmarksSample> landmarks{64};         // vision -> lcm
-  SpscQueue<StateSample> states{512};               // control -> lcm
-  SpscQueue<AckSample> acks{128};                   // control -> lcm
-  SpscQueue<CalibrationSample> calibrations{8};     // control -> lcm
-  SpscQueue<ControllerCommand> commands{64};        // lcm -> control
+  // The frame path (capture -> vision -> control, and the telemetry queues).
+  std::unique_ptr<Pipeline> pipe;
   LinkChannel link_channel{};
   std::optional<vision::LandmarkDetector> detector;
 
-  // Counters (health).
-  std::atomic<std::uint64_t> frames_captured{0};
-  std::atomic<std::uint64_t> frames_corrupt{0};
-  std::atomic<std::uint64_t> frames_processed{0};
-  std::atomic<std::uint64_t> landmarks_dropped{0};
-  std::atomic<std::uint64_t> states_dropped{0};
-  std::atomic<std::uint64_t> heartbeat{0};
-  std::atomic<int> mode{0};
+  // Off the frame path.
+  SharedText camera_text{};  ///< the camera status as text (telemetry thread)
   SharedText link_status{};
-  ThreadStats capture_stats{0};
-  ThreadStats vision_stats{0};
-  ThreadStats control_stats;
   ThreadStats link_stats{0.001};
   ThreadStats lcm_stats{0};
-  ThreadStats latency_stats{0};  // frame capture -> state message that used it
 
   // Lifecycle.
   std::atomic<bool> stop_pipeline{false};  // capture, vision, link, lcm end
@@ -105,11 +87,11 @@ struct Daemon::Impl {
   std::thread capture_thread, vision_thread, control_thread, link_thread, lcm_thread;
   std::int64_t start_ns = 0;
 
-  void run_capture();  // capture thread
-  void run_vision();   // vision thread
-  void run_control();  // control thread
-  void run_link();     // link thread
-  void run_lcm();      // lcm thread
+  void run_capture();    // capture thread (capture_stage.cpp)
+  void run_vision();     // vision thread (vision_stage.cpp)
+  void run_control();    // control thread (control_thread.cpp)
+  void run_link();       // link thread (link_thread.cpp)
+  void run_telemetry();  // lcm thread (telemetry_thread.cpp)
   void join_all();
 };
 

@@ -4,7 +4,7 @@
 #include <chrono>
 #include <thread>
 
-#include "cdpr/control/fixed_rate_loop.hpp"
+#include "cdpr/runtime/fixed_rate_loop.hpp"
 
 namespace cdpr::runtime {
 

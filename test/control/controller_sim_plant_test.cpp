@@ -14,6 +14,7 @@
 #include "cdpr/calib/samples.hpp"
 #include "cdpr/control/controller.hpp"
 #include "cdpr/core/config.hpp"
+#include "cdpr/runtime/controller_worker.hpp"
 #include "cdpr/sim/sim_robot.hpp"
 
 namespace cdpr {
@@ -49,6 +50,10 @@ struct SimRig {
   double now = 0;
   test::BoardDouble board{&now};
   std::unique_ptr<Controller> ctl;
+  // The daemon's worker, inline: a solve is done within the tick that asks for it, so the
+  // simulated time does not depend on how long it takes.
+  runtime::ControllerWorker worker{false};
+  ControllerInput input;
   /// The board's $100-$103, written once from the nominal model (an applied calibration does
   /// not change them: the controller keeps commanding on this grid).
   std::array<double, 4> board_steps_per_mm{};
@@ -73,7 +78,9 @@ struct SimRig {
   void step() {
     now += 0.002;
     const EffectorMeasurement& m = cam.step(now, [this] { return true_pose(); });
-    ctl->tick(now, m);
+    input.now_s = now;
+    input.latest = m;
+    (void)runtime::tick_controller(*ctl, worker, input);
   }
   bool run_until_finished(std::int64_t id, double max_sim_s = 600) {
     const double end = now + max_sim_s;

@@ -10,6 +10,7 @@
 
 #include "cdpr/control/controller.hpp"
 #include "cdpr/core/config.hpp"
+#include "cdpr/runtime/controller_worker.hpp"
 #include "board_double.hpp"
 
 namespace cdpr {
@@ -25,6 +26,10 @@ struct Rig {
   double now = 0;
   BoardDouble board{&now};
   std::unique_ptr<Controller> ctl;
+  // The daemon's worker, inline: a solve is done within the tick that asks for it, so the
+  // simulated time does not depend on how long it takes.
+  runtime::ControllerWorker worker{false};
+  ControllerInput input;
   CameraDouble cam{11};
   bool camera = true;
 
@@ -80,7 +85,9 @@ struct Rig {
   void step() {
     now += 0.002;
     const EffectorMeasurement& m = cam.step(now, [this] { return true_pose(); }, camera);
-    ctl->tick(now, m);
+    input.now_s = now;
+    input.latest = m;
+    (void)runtime::tick_controller(*ctl, worker, input);
   }
   bool run_until_finished(std::int64_t id, double max_sim_s = 120) {
     const auto wall0 = std::chrono::steady_clock::now();

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cdpr/control/motion_loop.hpp"
+#include "cdpr/runtime/motion_run.hpp"
 
 namespace cdpr {
 namespace {
@@ -182,7 +183,7 @@ TEST(MotionLoop, RunMeasuresItsLoopAndReports) {
   FakeLink link;
   MotionLoop loop(link, control(8));
   const auto segs = segments(30);
-  const MotionRunReport rep = loop.run(segs, 10.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, segs, 10.0);
   EXPECT_TRUE(rep.completed) << rep.error;
   EXPECT_EQ(rep.state, MotionLoopState::done);
   EXPECT_GT(rep.loop.ticks, 10u);
@@ -194,7 +195,7 @@ TEST(MotionLoop, EmptyPathCompletesAtOnce) {
   FakeLink link;
   MotionLoop loop(link, control(8));
   const std::vector<CableSegment> none;
-  const MotionRunReport rep = loop.run(none, 5.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, none, 5.0);
   EXPECT_TRUE(rep.completed);
   EXPECT_EQ(link.wait_markers, 1);
 }

@@ -20,7 +20,7 @@ TEST(GrblFaults, BoardThatStopsAnsweringMidStreamIsANoResponseFault) {
   MotionLoop loop(*r.link, r.cfg.control);
   std::thread t = after_blocks(*r.sim, 10, [&] { r.sim->set_silent(true); });
   const auto t0 = std::chrono::steady_clock::now();
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   t.join();
   EXPECT_FALSE(rep.completed);
@@ -43,7 +43,7 @@ TEST(GrblFaults, Alarm1MidStreamLatchesAndNeedsResetAndUnlock) {
   const Trajectory traj = plan(r, make_square(r.model.home_mm(), 100.0));
   MotionLoop loop(*r.link, r.cfg.control);
   std::thread t = after_blocks(*r.sim, 10, [&] { r.sim->trigger_alarm(1); });
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   t.join();
   EXPECT_EQ(rep.state, MotionLoopState::fault);
   EXPECT_EQ(rep.fault, LinkFault::alarm);
@@ -67,7 +67,7 @@ TEST_P(RejectedLine, ErrorMidPathStopsMotionAndFlushes) {
   const Trajectory traj = plan(r, make_circle(r.model.home_mm(), 50.0));
   r.sim->fail_gcode_line(25, 33);
   MotionLoop loop(*r.link, r.cfg.control);
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   EXPECT_EQ(rep.state, MotionLoopState::fault);
   EXPECT_EQ(rep.fault, LinkFault::rejected_line);
   EXPECT_NE(rep.error.find("error:33"), std::string::npos) << rep.error;
@@ -93,7 +93,7 @@ TEST(GrblFaults, LostAcknowledgementIsDetectedNotAHang) {
   const Trajectory traj = plan(r, make_circle(r.model.home_mm(), 50.0));
   r.sim->drop_ok(30);
   MotionLoop loop(*r.link, r.cfg.control);
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   EXPECT_EQ(rep.state, MotionLoopState::fault);
   EXPECT_EQ(rep.fault, LinkFault::lost_ack);
   EXPECT_NE(rep.error.find("acknowledgement lost"), std::string::npos) << rep.error;
@@ -107,7 +107,7 @@ TEST(GrblFaults, UnpluggedPortIsADisconnectedFault) {
   const Trajectory traj = plan(r, make_circle(r.model.home_mm(), 50.0));
   MotionLoop loop(*r.link, r.cfg.control);
   std::thread t = after_blocks(*r.sim, 10, [&] { r.sim->unplug(); });
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   t.join();
   EXPECT_EQ(rep.state, MotionLoopState::fault);
   EXPECT_EQ(rep.fault, LinkFault::disconnected);
@@ -122,7 +122,7 @@ TEST(GrblFaults, StopIsFeedHoldThenFlushWithoutAlarm) {
   const Trajectory traj = plan(r, make_square(r.model.home_mm(), 100.0));
   MotionLoop loop(*r.link, r.cfg.control);
   std::thread t = after_blocks(*r.sim, 20, [&] { loop.request_stop(); });
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   t.join();
   EXPECT_EQ(rep.state, MotionLoopState::stopped) << rep.error;
   EXPECT_EQ(rep.fault, LinkFault::none);
@@ -143,7 +143,7 @@ TEST(GrblFaults, EmergencyStopResetsAtOnceAndLatchesUntilCleared) {
   const Trajectory traj = plan(r, make_square(r.model.home_mm(), 100.0));
   MotionLoop loop(*r.link, r.cfg.control);
   std::thread t = after_blocks(*r.sim, 20, [&] { loop.request_emergency_stop(); });
-  const MotionRunReport rep = loop.run(traj.segments(), 30.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 30.0);
   t.join();
   EXPECT_EQ(rep.state, MotionLoopState::fault);
   EXPECT_EQ(rep.fault, LinkFault::emergency_stop);

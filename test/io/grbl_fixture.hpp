@@ -15,6 +15,7 @@
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/trajectory.hpp"
 #include "cdpr/core/config.hpp"
+#include "cdpr/runtime/motion_run.hpp"
 #include "cdpr/io/grbl_link.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/sim/grbl_sim.hpp"

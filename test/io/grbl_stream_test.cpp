@@ -28,7 +28,7 @@ TEST_P(Stream, EndsOnCommandedLengthsWithEveryLineAcknowledged) {
 
   const LinkStats before = r.link->snapshot().stats;  // start-up sent $I
   MotionLoop loop(*r.link, r.cfg.control);
-  const MotionRunReport rep = loop.run(traj.segments(), 60.0);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 60.0);
   ASSERT_TRUE(rep.completed) << rep.error;
 
   // Acknowledgements: every sent line answered by exactly one ok, none unmatched or lost.

@@ -78,17 +78,17 @@ TEST(ReopeningSource, ReopensWithBackoffAfterFailures) {
                                now += s;
                              }});
   FrameBuffer buf(8, 8);
-  EXPECT_EQ(src.status(), "opening");
+  EXPECT_EQ(to_string(src.status()), "opening");
   auto r = src.grab(buf, 1.0);  // attempt 1 fails at t=100: next at 100.5
   ASSERT_FALSE(r);
-  EXPECT_EQ(src.status(), "reopening in 0.5 s: /dev/video0: No such file or directory");
+  EXPECT_EQ(to_string(src.status()), "reopening in 0.5 s: /dev/video0: No such file or directory");
   EXPECT_EQ(src.grab(buf, 0.2).value(), GrabStatus::timeout);  // waits 0.2 of the 0.5
   EXPECT_EQ(src.grab(buf, 1.0).value(), GrabStatus::timeout);  // waits the remaining 0.3
   EXPECT_FALSE(src.grab(buf, 1.0));                            // attempt 2 at 100.5 fails: wait 1.0
   EXPECT_EQ(src.grab(buf, 5.0).value(), GrabStatus::timeout);
   EXPECT_EQ(src.grab(buf, 1.0).value(), GrabStatus::frame);    // attempt 3 at 101.5 opens
   EXPECT_TRUE(src.is_open());
-  EXPECT_EQ(src.status(), "ok");
+  EXPECT_EQ(to_string(src.status()), "ok");
   EXPECT_EQ(src.grab(buf, 1.0).value(), GrabStatus::frame);
   auto gone = src.grab(buf, 1.0);  // the camera disappears: reported once, then reopened
   ASSERT_FALSE(gone);

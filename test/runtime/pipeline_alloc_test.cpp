@@ -1,25 +1,70 @@
-// The daemon's capture -> vision -> control -> link path does not allocate once running
-// (DESIGN.md): a simulated camera frame decoded into a pooled buffer, detected (tracking), the
-// measurement through the triple buffer into Controller::tick while a circle streams through
-// the LinkProxy / LinkService pair to a link that executes at once. All on one thread, the
-// way the threads would take turns; global operator new counts (test/alloc_counter.hpp).
+// The daemon's capture -> vision -> control -> link path neither allocates nor locks once
+// running (DESIGN.md). The daemon's own stages run here, one step each the way their threads
+// take turns: CaptureStage (a FrameSource decoding MJPEG frames of the simulated camera into
+// the pool, the ring, the camera status slot), VisionStage (detection with tracking, the
+// measurement triple buffer, the landmarks queue), ControlStage (the command queue,
+// Controller::tick with its worker, the state queue) streaming a circle through the LinkProxy /
+// LinkService pair to a link that executes at once. Global operator new is counted
+// (test/alloc_counter.hpp) and so is pthread_mutex_lock, interposed below: every std::mutex,
+// std::condition_variable wait and C library lock taken through it is seen.
+#include <dlfcn.h>
+#include <pthread.h>
+
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <cmath>
+#include <mutex>
 #include <vector>
 
 #include "alloc_counter.hpp"
 #include "cdpr/control/controller.hpp"
 #include "cdpr/core/config.hpp"
-#include "cdpr/io/frame_pool.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/robot/robot_model.hpp"
+#include "cdpr/runtime/capture_stage.hpp"
+#include "cdpr/runtime/control_stage.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
-#include "cdpr/runtime/triple_buffer.hpp"
+#include "cdpr/runtime/pipeline.hpp"
+#include "cdpr/runtime/vision_stage.hpp"
 #include "cdpr/sim/sim_camera.hpp"
 #include "cdpr/vision/detector.hpp"
 
+namespace {
+thread_local bool t_count_locks = false;
+std::atomic<long> g_locks{0};
+using LockFn = int (*)(pthread_mutex_t*);
+std::atomic<LockFn> g_real_lock{nullptr};
+}  // namespace
+
+// Interposes the C library's pthread_mutex_lock for this test binary (exported to the shared
+// libraries by the link option in test/CMakeLists.txt): counts the calls made while the calling
+// thread has t_count_locks set, then forwards.
+extern "C" int pthread_mutex_lock(pthread_mutex_t* m) {
+  LockFn real = g_real_lock.load(std::memory_order_relaxed);
+  if (real == nullptr) {
+    real = reinterpret_cast<LockFn>(dlsym(RTLD_NEXT, "pthread_mutex_lock"));
+    g_real_lock.store(real, std::memory_order_relaxed);
+  }
+  if (t_count_locks) g_locks.fetch_add(1, std::memory_order_relaxed);
+  return real(m);
+}
+
 namespace cdpr::runtime {
 namespace {
+
+/// Counts pthread_mutex_lock calls on this thread from construction to count().
+class LockGate {
+ public:
+  LockGate() {
+    g_locks = 0;
+    t_count_locks = true;
+  }
+  ~LockGate() { t_count_locks = false; }
+  LockGate(const LockGate&) = delete;
+  LockGate& operator=(const LockGate&) = delete;
+  long count() const { return g_locks.load(); }
+};
 
 // Executes every move at once and reports it as the position (fixed storage, no allocation).
 class InstantLink final : public MotionLink {
@@ -49,7 +94,40 @@ class InstantLink final : public MotionLink {
   LinkSnapshot snap_;
 };
 
-TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOnceRunning) {
+// The simulated camera's MJPEG frames, decoded as a webcam's are (io::MjpegDecoder), stamped
+// with the test's clock.
+class ReplaySource final : public io::FrameSource {
+ public:
+  ReplaySource(std::vector<std::vector<std::uint8_t>> jpegs, const std::int64_t* now_ns)
+      : jpegs_(std::move(jpegs)), now_ns_(now_ns) {}
+  Result<io::GrabStatus> grab(io::FrameBuffer& into, double) override {
+    if (auto r = decoder_.decode(jpegs_[next_ % jpegs_.size()], into); !r) return fail(r.error().message);
+    into.capture_ns = *now_ns_;
+    into.sequence = next_++;
+    return io::GrabStatus::frame;
+  }
+  std::string describe() const override { return "replay"; }
+
+ private:
+  std::vector<std::vector<std::uint8_t>> jpegs_;
+  const std::int64_t* now_ns_;
+  io::MjpegDecoder decoder_;
+  std::uint64_t next_ = 0;
+};
+
+TEST(PipelineAllocation, TheLockCounterSeesAMutex) {
+  std::mutex m;
+  long locks = 0;
+  {
+    const LockGate gate;
+    m.lock();
+    m.unlock();
+    locks = gate.count();
+  }
+  EXPECT_EQ(locks, 1);
+}
+
+TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   auto cam = sim::SimCamera::create(cfg);
   ASSERT_TRUE(cam) << cam.error().message;
@@ -59,54 +137,51 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOnceRunning) {
   }
   auto pool = io::FramePool::create(4, 1920, 1080);
   ASSERT_TRUE(pool);
-  io::MjpegDecoder decoder;
+  Pipeline pipe(std::move(*pool), 1.0 / cfg.control.loop_rate_hz);
+  std::int64_t now_ns = 1'000'000'000;
+  ReplaySource source(std::move(jpegs), &now_ns);
   auto det = vision::LandmarkDetector::create(cfg.vision);
   ASSERT_TRUE(det);
-  TripleBuffer<EffectorMeasurement> latest;
   LinkChannel channel;
   InstantLink link;
   LinkService service(channel, link);
   LinkProxy proxy(channel, 0.5);
-  Controller ctl(cfg, *RobotModel::create(cfg.robot, cfg.drives), proxy);
 
-  std::uint64_t generation = 0;
-  std::size_t frame = 0;
-  double now = 1.0;
+  CaptureStage capture(source, pipe, cfg.capture.frame_timeout_s);
+  VisionStage vision(*det, pipe);
+  ControlStage control(cfg, *RobotModel::create(cfg.robot, cfg.drives), proxy, pipe, "");
   // One control period; every 33rd a camera frame goes through capture and vision.
+  int frames_missed = 0;
   auto step = [&](int k) {
     if (k % 33 == 0) {
-      const std::uint32_t h = *(*pool)->acquire();
-      io::FrameBuffer& buf = (*pool)->buffer(h);
-      (void)decoder.decode(jpegs[frame++ % jpegs.size()], buf);
-      buf.capture_ns = static_cast<std::int64_t>(now * 1e9);
-      const vision::DetectionResult& r = det->detect(buf.view());
-      EffectorMeasurement& m = latest.write_slot();
-      m.generation = ++generation;
-      m.frame_time_s = now;
-      m.found = r.ok && r.has_effector;
-      m.pose_mm = Eigen::Vector2d(r.effector.position_mm.x, r.effector.position_mm.y);
-      latest.publish();
-      (*pool)->release(h);
+      if (capture.step() != CaptureStage::Step::frame) ++frames_missed;
+      if (!vision.step()) ++frames_missed;
     }
-    service.service_once();
-    ctl.tick(now, *latest.read().value);
-    now += 0.002;
+    service.service_once();  // the link thread's turn
+    control.step(now_ns);
+    now_ns += 2'000'000;
   };
   for (int k = 0; k < 200; ++k) step(k);  // warm up: tracking found, first status
   auto c = parse_command(1, "circle", std::vector<double>{470, 450, 50}, "");
   ASSERT_TRUE(c);
-  ASSERT_TRUE(ctl.submit(*c, now).accepted);  // planning allocates: that is command handling
-  for (int k = 0; k < 200; ++k) step(k);      // streaming warmed up
-  ASSERT_EQ(ctl.status().mode, Mode::moving);
-  long allocations = 0;
+  ASSERT_TRUE(pipe.commands.try_push(*c));  // as the telemetry thread hands it over
+  for (int k = 0; k < 200; ++k) step(k);    // planned (that allocates: command handling), streaming
+  ASSERT_EQ(control.controller().status().mode, Mode::moving) << control.controller().status().finished_reason;
+  long allocations = 0, locks = 0;
   {
     const test::AllocationGate gate;
+    const LockGate lock_gate;
     for (int k = 0; k < 500; ++k) step(k);
     allocations = gate.count();
+    locks = lock_gate.count();
   }
-  EXPECT_EQ(ctl.status().mode, Mode::moving) << ctl.status().fault_reason;
-  EXPECT_GT(generation, 15u);
+  EXPECT_EQ(control.controller().status().mode, Mode::moving) << control.controller().status().fault_reason;
+  EXPECT_EQ(frames_missed, 0);
+  EXPECT_GT(pipe.frames_processed.load(), 25u);
+  EXPECT_GT(control.controller().status().measurement_generation, 15u);
+  EXPECT_TRUE(control.controller().status().measured_valid);
   EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(locks, 0);
 }
 
 }  // namespace

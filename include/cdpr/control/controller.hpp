@@ -1,7 +1,10 @@
 // The daemon's control-thread brain: the mode state machine (idle, calibrating, homing, moving,
 // holding, fault) over the motion loop, the camera-in-the-loop homing, the visual correction of
-// paths and the calibration sequence. Pure logic behind the MotionLink seam: the daemon and the
-// tests feed it commands, the latest camera measurement and the time.
+// paths and the calibration sequence. Pure logic behind the MotionLink seam (the moteus / PX4
+// pattern: a pure controller, a module that drives it): tick() takes the time, the latest camera
+// measurement and the outcomes of earlier requests, and returns the status and *requests* for
+// work it must not do itself (the geometry solve, file writes). It never touches files, threads
+// or clocks; runtime/ (ControlStage, ControllerWorker) carries the requests out.
 //
 // Commands are validated when submitted (wrong mode, outside the workspace, malformed: refused
 // with a reason, nothing moves); a motion command plans its whole path first, so an infeasible
@@ -9,11 +12,10 @@
 // move and average servo.frames_per_measurement frames captured after that.
 //
 // Threads: every method on the control thread. tick() does not allocate while streaming or
-// measuring; submit() plans (allocates) and the geometry solve runs on a worker thread.
+// measuring; submit() plans (allocates; a `path` command reads its CSV file).
 #pragma once
 
 #include <cstdint>
-#include <future>
 #include <memory>
 #include <optional>
 #include <span>
@@ -97,18 +99,65 @@ struct ControllerStatus {
   std::uint64_t calibration_generation = 0;  ///< increases when a calibration is applied
 };
 
+/// The geometry solve a calibration ends with (Ceres: tens of milliseconds to seconds, so never
+/// on the control thread): calib::calibrate_geometry(robot, drives, calibration, samples).
+struct SolveRequest {
+  std::uint64_t id = 0;
+  RobotConfig robot;
+  DrivesConfig drives;
+  CalibrationConfig calibration;
+  std::vector<calib::CalibrationSample> samples;
+};
+
+/// Replace `path` with `contents` atomically (core/atomic_file.hpp; fsync: never on the control
+/// thread).
+struct FileWriteRequest {
+  std::uint64_t id = 0;
+  std::string path;
+  std::string contents;
+};
+
+/// What tick() asks its driver to do; empty on almost every tick. A driver carries out `samples`
+/// before `calibration` (the calibration file is the one that says a calibration happened).
+struct ControllerRequests {
+  std::optional<SolveRequest> solve;            ///< answer: ControllerInput::solved
+  std::optional<FileWriteRequest> samples;      ///< the recorded samples CSV; no answer wanted
+  std::optional<FileWriteRequest> calibration;  ///< answer: ControllerInput::calibration_written
+  bool empty() const { return !solve && !samples && !calibration; }
+};
+
+template <class T>
+struct RequestOutcome {
+  std::uint64_t id = 0;  ///< the request's id (outcomes of abandoned requests are ignored)
+  Result<T> result;
+};
+
+/// Everything tick() reads. An outcome is handed in once, on any tick after the request.
+struct ControllerInput {
+  double now_s = 0;  ///< monotonic seconds, the capture clock
+  EffectorMeasurement latest;
+  std::optional<RequestOutcome<calib::GeometryCalibration>> solved;
+  /// The applied calibration's model is used only once its file is written.
+  std::optional<RequestOutcome<void>> calibration_written;
+};
+
+struct ControllerOutput {
+  const ControllerStatus& status;
+  ControllerRequests requests;  ///< made since the last tick (by submit() too)
+};
+
 class Controller {
  public:
-  /// `calibration_out` is where an applied calibration is written (atomically); empty: keep it
-  /// in memory only. `samples_out` likewise for the recorded samples CSV.
+  /// `calibration_out` is where an applied calibration is to be written; empty: keep it in
+  /// memory only. `samples_out` likewise for the recorded samples CSV.
   Controller(const Config& cfg, RobotModel model, MotionLink& link, std::string calibration_out = "",
              std::string samples_out = "");
-  ~Controller();
   Controller(const Controller&) = delete;
   Controller& operator=(const Controller&) = delete;
 
   CommandAck submit(const ControllerCommand& cmd, double now_s);
-  void tick(double now_s, const EffectorMeasurement& latest);
+  /// One control period. No allocation while streaming or measuring.
+  [[nodiscard]] ControllerOutput tick(const ControllerInput& in);
 
   const ControllerStatus& status() const { return status_; }
   const RobotModel& model() const { return model_; }
@@ -117,8 +166,12 @@ class Controller {
   const MotionLoop& motion() const { return loop_; }
 
  private:
-  enum class Phase { none, streaming, settling, measuring, solving };
+  enum class Phase { none, streaming, settling, measuring, solving, writing };
 
+  CommandAck submit_immediate(const ControllerCommand& cmd, double now_s);  ///< stop, estop, clear
+  /// The path a motion command asks for, planned from `from` (calibrate: to its first pose).
+  Result<Path> plan_command(const ControllerCommand& cmd, const Eigen::Vector2d& from);
+  Result<void> start_job(const ControllerCommand& cmd, const Path& path, bool will_servo, double now_s);
   Result<void> start_move(const Path& path, double now_s);
   /// One straight move in cable space to `target` (calibration's hanging and pulled states, which
   /// are no pose of the model), at a gentle cable speed; ends in after_move() like a path.
@@ -134,6 +187,10 @@ class Controller {
   void after_move(double now_s);
   void after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
   void refresh_corrections();
+  void measure_tick(const EffectorMeasurement& m, double now_s);
+  void on_solved(const Result<calib::GeometryCalibration>& result);
+  void on_written(const Result<void>& result);
+  void apply_calibration(RobotModel estimate);
   void sync_pose_from_board();
   Result<void> check_can_move() const;
 
@@ -185,7 +242,10 @@ class Controller {
   MotorSteps raw_target_{};
   void use_model(RobotModel m);
   std::vector<calib::CalibrationSample> samples_;
-  std::future<Result<calib::GeometryCalibration>> solve_;
+  ControllerRequests requests_;      ///< made since the last tick(), handed out by it
+  std::uint64_t last_request_id_ = 0;
+  std::uint64_t awaited_id_ = 0;     ///< the solve or write the current phase waits for
+  std::optional<RobotModel> written_model_;  ///< applied once its calibration file is written
   std::optional<calib::GeometryCalibration> last_calibration_;
   bool pose_synced_ = false;
 };

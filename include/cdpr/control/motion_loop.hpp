@@ -1,11 +1,12 @@
-// The motion control loop: streams a trajectory's cable-space segments to a MotionLink at a
-// fixed rate (control.loop_rate_hz, absolute clock_nanosleep via FixedRateLoop), keeping the
+// The motion control loop: streams a trajectory's cable-space segments to a MotionLink, one
+// tick() per control period (control.loop_rate_hz; the caller owns the clock: runtime's
+// FixedRateLoop in the daemon, runtime::run_motion for a blocking run), keeping the
 // board's planner fed without overfilling it (the link counts the board's RX bytes; the loop
 // keeps at most control.max_queued_lines queued on the host), and tracking the commanded, the
 // planned and the reported positions.
 // stop = feed hold, then flush (the link resets the board once it is at rest);
 // emergency stop = immediate board reset and a latched fault that only clear_fault() removes.
-// Threads: tick()/run() on the control thread; request_*() from any thread (atomics).
+// Threads: tick() on the control thread; request_*() from any thread (atomics).
 #pragma once
 
 #include <array>
@@ -14,7 +15,6 @@
 #include <span>
 #include <string>
 
-#include "cdpr/control/fixed_rate_loop.hpp"
 #include "cdpr/control/motion_link.hpp"
 #include "cdpr/control/trajectory.hpp"
 #include "cdpr/core/config_board.hpp"
@@ -38,16 +38,6 @@ struct MotionTrack {
   double execution_lag_s = 0;
 };
 
-struct MotionRunReport {
-  MotionLoopState state = MotionLoopState::idle;
-  bool completed = false;  ///< every segment executed and the board at rest
-  std::string error;       ///< why not, one line
-  LinkFault fault = LinkFault::none;
-  MotionTrack track;
-  LinkStats link;
-  LoopStats loop;
-};
-
 class MotionLoop {
  public:
   MotionLoop(MotionLink& link, const ControlConfig& control);
@@ -66,10 +56,8 @@ class MotionLoop {
   const MotionTrack& track() const { return track_; }
   const std::string& error() const { return error_; }
 
-  /// start() + tick() at the loop rate until the run ends (done, stopped, fault), `cancel`
-  /// becomes true (then: stop) or timeout_s passes (then: stop, and an error).
-  MotionRunReport run(std::span<const CableSegment> segments, double timeout_s,
-                      const std::atomic<bool>* cancel = nullptr);
+  const MotionLink& link() const { return link_; }
+  const ControlConfig& control() const { return control_; }
 
  private:
   void feed(double now_s);

@@ -27,14 +27,9 @@
 
 #include "cdpr/core/result.hpp"
 #include "cdpr/io/lcm_bus.hpp"
+#include "cdpr/io/lcm_channels.hpp"
 
 namespace cdpr::io {
-
-inline constexpr const char* kCommandChannel = "CDPR_COMMAND";
-inline constexpr const char* kCommandAckChannel = "CDPR_COMMAND_ACK";
-inline constexpr const char* kStateChannel = "CDPR_STATE";
-inline constexpr const char* kLandmarksChannel = "CDPR_LANDMARKS";
-inline constexpr const char* kHealthChannel = "CDPR_HEALTH";
 
 /// A fresh command id, > 0, unique per process and call: (pid << 32) ^ monotonic ns, bumped
 /// when a call would repeat the previous id. Any thread.

@@ -4,7 +4,10 @@
 // Threads: a source belongs to the capture thread.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "cdpr/core/result.hpp"
 #include "cdpr/io/frame_pool.hpp"
@@ -17,6 +20,32 @@ enum class GrabStatus {
   end,      ///< the source has no more frames (files without loop)
 };
 
+/// A source's health: a small fixed value (no allocation), so the capture thread can publish it
+/// with every grab; to_string() makes the one-line text, off the frame path.
+struct SourceStatus {
+  enum class State : std::uint8_t {
+    ok,         ///< delivering (or simply quiet for now)
+    opening,    ///< not opened yet
+    reopening,  ///< lost; the next attempt in `seconds`, `detail` says why
+    error,      ///< the last grab failed: `detail` (set by the capture thread)
+    ended,      ///< no more frames (set by the capture thread)
+    no_frames,  ///< nothing for `seconds` (set by the capture thread)
+  };
+  State state = State::ok;
+  std::uint64_t reopens = 0;  ///< times a lost source was opened again
+  /// The source notices silence itself (and reopens); else the capture thread reports it.
+  bool watches_silence = false;
+  double seconds = 0;
+  std::array<char, 200> detail{};  ///< NUL-terminated, truncated
+
+  void set_detail(std::string_view text);
+  bool operator==(const SourceStatus&) const = default;
+};
+
+/// "ok", "opening", "reopening in 0.5 s: <why>", "error: <why>", "failed: the frame source
+/// ended", "no frames for 5 s".
+std::string to_string(const SourceStatus& s);
+
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
@@ -25,6 +54,8 @@ class FrameSource {
   virtual Result<GrabStatus> grab(FrameBuffer& into, double timeout_s) = 0;
   /// One-line description for logs and the health message ("v4l2 /dev/video0 1920x1080 MJPEG").
   virtual std::string describe() const = 0;
+  /// The source's own health (ok unless the source can lose its device); no allocation.
+  virtual SourceStatus status() const { return {}; }
 };
 
 /// CLOCK_MONOTONIC now, ns.

@@ -93,8 +93,8 @@ class ReopeningSource final : public FrameSource {
 
   Result<GrabStatus> grab(FrameBuffer& into, double timeout_s) override;
   std::string describe() const override;
-  /// "ok", "opening" or "reopening in X s: <last error>".
-  std::string status() const;
+  /// ok, opening or reopening (in X s, the last error); no allocation.
+  SourceStatus status() const override;
   bool is_open() const { return source_ != nullptr; }
   std::uint64_t reopens() const { return reopens_; }
   static Clock system_clock();

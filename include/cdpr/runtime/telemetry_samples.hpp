@@ -1,6 +1,6 @@
-// The plain values the daemon's threads hand to the lcm thread through SPSC queues. Fixed-size
-// (no heap) for what flows at frame or control rate; acknowledgements and calibrations are rare
-// and carry strings.
+// The plain values the daemon's threads hand to the telemetry (lcm) thread through SPSC
+// queues. Fixed-size (no heap) for what flows at frame or control rate; acknowledgements and
+// calibrations are rare and carry strings.
 #pragma once
 
 #include <array>

@@ -1,7 +1,7 @@
 // A fixed-rate loop on CLOCK_MONOTONIC with absolute clock_nanosleep deadlines (no drift: the
 // n-th tick is due at start + n * period, however long each tick took), measuring its own
 // wake-up lateness ("period jitter") and overruns. Reusable by every loop of the daemon
-// (control, link, health). Statistics live in a fixed histogram: no allocation per tick.
+// (control, link, health) and the blocking motion run (runtime/motion_run.hpp). Statistics live in a fixed histogram: no allocation per tick.
 // Threads: one loop per thread; stats() from that thread (copy it out for others).
 #pragma once
 
@@ -9,7 +9,7 @@
 #include <atomic>
 #include <cstdint>
 
-namespace cdpr {
+namespace cdpr::runtime {
 
 struct LoopStats {
   double rate_hz = 0;
@@ -58,7 +58,4 @@ class FixedRateLoop {
   LoopStats stats_;
 };
 
-/// CLOCK_MONOTONIC now, nanoseconds.
-std::int64_t monotonic_ns();
-
-}  // namespace cdpr
+}  // namespace cdpr::runtime

@@ -6,9 +6,9 @@
 #include <atomic>
 #include <thread>
 
-#include "cdpr/control/fixed_rate_loop.hpp"
+#include "cdpr/runtime/fixed_rate_loop.hpp"
 
-namespace cdpr {
+namespace cdpr::runtime {
 namespace {
 
 TEST(FixedRateLoop, RunsTheBodyUntilItSaysStop) {
@@ -48,4 +48,4 @@ TEST(FixedRateLoop, PercentilesFollowTheHistogram) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::runtime

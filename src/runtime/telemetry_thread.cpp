@@ -1,5 +1,6 @@
-// The lcm thread of the daemon (daemon_impl.hpp): commands in (validated, acknowledged,
-// repeated ids answered again), telemetry out, health once a second.
+// The telemetry (lcm) thread of the daemon (daemon_impl.hpp): commands in (validated,
+// acknowledged, repeated ids answered again), telemetry out, health once a second; the camera
+// status made text. Channel names: io/lcm_channels.hpp.
 #include <array>
 #include <cstdio>
 
@@ -10,6 +11,7 @@
 #include <cdpr/landmarks_t.hpp>
 #include <cdpr/state_t.hpp>
 
+#include "cdpr/io/lcm_channels.hpp"
 #include "daemon_impl.hpp"
 
 namespace cdpr::runtime {
@@ -149,32 +151,54 @@ void add_thread(cdpr::health_t& h, const char* name, ThreadStats& stats) {
   h.threads.push_back(std::move(t));
 }
 
-}  // namespace
+/// The lcm thread's work: commands in, telemetry out, health once a second. The only place the
+/// camera status becomes text.
+class Telemetry {
+ public:
+  explicit Telemetry(Daemon::Impl& d) : d_(d), p_(*d.pipe) {}
 
-// lcm thread
-void Daemon::Impl::run_lcm() {
-  std::vector<std::uint8_t> scratch;
-  RecentCommands recent;
-  std::uint64_t malformed = 0;
-  auto publish_ack = [&](const AckSample& a) {
-    if (auto r = publish_message(*bus, "CDPR_COMMAND_ACK", to_message(a), scratch); !r) {
+  void subscribe() {
+    auto handler = [this](std::string_view, std::span<const std::uint8_t> data) { on_command(data); };
+    if (auto r = d_.bus->subscribe(io::kCommandChannel, handler); !r) {
+      std::fprintf(stderr, "cdpr-servod: cannot subscribe to %s: %s\n", io::kCommandChannel, r.error().message.c_str());
+    }
+  }
+
+  void loop_once() {
+    (void)d_.bus->handle(0.002);
+    const std::int64_t t0 = io::monotonic_now_ns();
+    drain_queues();
+    update_camera_text();
+    if (t0 >= next_health_ns_) publish_health(t0);
+    d_.lcm_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9);
+  }
+
+  /// Whatever the control thread said last (the stop at shutdown) still goes out.
+  void flush_acks() {
+    while (p_.acks.try_pop(ack_)) publish_ack(ack_);
+  }
+
+ private:
+  void publish_ack(const AckSample& a) {
+    if (auto r = publish_message(*d_.bus, io::kCommandAckChannel, to_message(a), scratch_); !r) {
       std::fprintf(stderr, "cdpr-servod: LCM publish failed: %s\n", r.error().message.c_str());
     }
-  };
-  auto on_command = [&](std::string_view, std::span<const std::uint8_t> data) {
+  }
+
+  void on_command(std::span<const std::uint8_t> data) {
     auto msg = io::decode_message<cdpr::command_t>(data);
     if (!msg) {
       // No id to answer to: count it and say so (rate-limited so a flood cannot fill the log).
-      if (malformed++ < 10 || malformed % 1000 == 0) {
-        std::fprintf(stderr, "cdpr-servod: ignored a malformed CDPR_COMMAND (%s)\n", msg.error().message.c_str());
+      if (malformed_++ < 10 || malformed_ % 1000 == 0) {
+        std::fprintf(stderr, "cdpr-servod: ignored a malformed %s (%s)\n", io::kCommandChannel, msg.error().message.c_str());
       }
       return;
     }
-    if (RecentCommands::Entry* seen = recent.find(msg->id)) {
+    if (RecentCommands::Entry* seen = recent_.find(msg->id)) {
       for (const AckSample& a : seen->acks) publish_ack(a);  // a repeat: answer again, do not re-run
       return;
     }
-    RecentCommands::Entry& entry = recent.add(msg->id);
+    RecentCommands::Entry& entry = recent_.add(msg->id);
     auto cmd = parse_command(msg->id, msg->name, msg->args, msg->text);
     AckSample refusal;
     refusal.id = msg->id;
@@ -184,78 +208,99 @@ void Daemon::Impl::run_lcm() {
       refusal.reason = cmd.error().message;
     } else if (msg->id <= 0) {
       refusal.reason = "command id must be positive";
-    } else if (!commands.try_push(std::move(*cmd))) {
+    } else if (!p_.commands.try_push(std::move(*cmd))) {
       refusal.reason = "busy: command queue full";
     } else {
       return;  // the control thread acknowledges it
     }
     entry.acks.push_back(refusal);
     publish_ack(refusal);
-  };
-  if (auto r = bus->subscribe("CDPR_COMMAND", on_command); !r) {
-    std::fprintf(stderr, "cdpr-servod: cannot subscribe to CDPR_COMMAND: %s\n", r.error().message.c_str());
   }
 
-  cdpr::state_t state_msg;
-  cdpr::landmarks_t landmarks_msg;
-  std::int64_t next_health_ns = io::monotonic_now_ns() + 1'000'000'000;
-  std::int64_t last_health_ns = io::monotonic_now_ns();
-  std::uint64_t last_captured = 0, last_processed = 0;
-  StateSample state;
-  LandmarksSample lm;
-  AckSample ack;
-  CalibrationSample cal;
-  while (!stop_pipeline.load(std::memory_order_relaxed)) {
-    (void)bus->handle(0.002);
-    const std::int64_t t0 = io::monotonic_now_ns();
-    while (acks.try_pop(ack)) {
-      if (RecentCommands::Entry* e = recent.find(ack.id)) e->acks.push_back(ack);
-      publish_ack(ack);
+  void drain_queues() {
+    while (p_.acks.try_pop(ack_)) {
+      if (RecentCommands::Entry* e = recent_.find(ack_.id)) e->acks.push_back(ack_);
+      publish_ack(ack_);
     }
-    while (states.try_pop(state)) {
-      fill(state_msg, state, to_string(state.mode));
-      (void)publish_message(*bus, "CDPR_STATE", state_msg, scratch);
+    while (p_.states.try_pop(state_)) {
+      fill(state_msg_, state_, to_string(state_.mode));
+      (void)publish_message(*d_.bus, io::kStateChannel, state_msg_, scratch_);
     }
-    while (landmarks.try_pop(lm)) {
-      fill(landmarks_msg, lm);
-      (void)publish_message(*bus, "CDPR_LANDMARKS", landmarks_msg, scratch);
+    while (p_.landmarks.try_pop(lm_)) {
+      fill(landmarks_msg_, lm_);
+      (void)publish_message(*d_.bus, io::kLandmarksChannel, landmarks_msg_, scratch_);
     }
-    while (calibrations.try_pop(cal)) (void)publish_message(*bus, "CDPR_CALIBRATION", to_message(cal), scratch);
-
-    if (t0 >= next_health_ns) {
-      const double dt = static_cast<double>(t0 - last_health_ns) * 1e-9;
-      last_health_ns = t0;
-      next_health_ns += 1'000'000'000;
-      if (next_health_ns < t0) next_health_ns = t0 + 1'000'000'000;
-      cdpr::health_t h;
-      h.utime = t0 / 1000;
-      const std::uint64_t captured = frames_captured.load(), processed = frames_processed.load();
-      h.frame_rate_hz = static_cast<double>(captured - last_captured) / dt;
-      h.processed_rate_hz = static_cast<double>(processed - last_processed) / dt;
-      last_captured = captured;
-      last_processed = processed;
-      h.frames_captured = static_cast<std::int64_t>(captured);
-      h.frames_dropped = static_cast<std::int64_t>(frames->drops());
-      h.frames_corrupt = static_cast<std::int64_t>(frames_corrupt.load());
-      const ThreadStatsSnapshot lat = latency_stats.take();
-      h.latency_mean_s = lat.mean_s;
-      h.latency_max_s = lat.max_s;
-      add_thread(h, "capture", capture_stats);
-      add_thread(h, "vision", vision_stats);
-      add_thread(h, "control", control_stats);
-      add_thread(h, "link", link_stats);
-      add_thread(h, "lcm", lcm_stats);
-      h.thread_count = static_cast<std::int32_t>(h.threads.size());
-      h.camera_status = camera_status.get();
-      h.link_status = link_status.get();
-      h.camera_reopens = static_cast<std::int64_t>(camera_reopens.load());
-      h.link_reconnects = 0;
-      (void)publish_message(*bus, "CDPR_HEALTH", h, scratch);
+    while (p_.calibrations.try_pop(cal_)) {
+      (void)publish_message(*d_.bus, io::kCalibrationChannel, to_message(cal_), scratch_);
     }
-    lcm_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9);
   }
-  // Whatever the control thread said last (the stop at shutdown) still goes out.
-  while (acks.try_pop(ack)) publish_ack(ack);
+
+  void update_camera_text() {
+    const auto snap = p_.camera.read();
+    if (snap.generation == camera_generation_) return;
+    camera_generation_ = snap.generation;
+    camera_ = *snap.value;
+    d_.camera_text.set(io::to_string(camera_));
+  }
+
+  void publish_health(std::int64_t t0) {
+    const double dt = static_cast<double>(t0 - last_health_ns_) * 1e-9;
+    last_health_ns_ = t0;
+    next_health_ns_ += 1'000'000'000;
+    if (next_health_ns_ < t0) next_health_ns_ = t0 + 1'000'000'000;
+    cdpr::health_t h;
+    h.utime = t0 / 1000;
+    const std::uint64_t captured = p_.frames_captured.load(), processed = p_.frames_processed.load();
+    h.frame_rate_hz = static_cast<double>(captured - last_captured_) / dt;
+    h.processed_rate_hz = static_cast<double>(processed - last_processed_) / dt;
+    last_captured_ = captured;
+    last_processed_ = processed;
+    h.frames_captured = static_cast<std::int64_t>(captured);
+    h.frames_dropped = static_cast<std::int64_t>(p_.frames.drops());
+    h.frames_corrupt = static_cast<std::int64_t>(p_.frames_corrupt.load());
+    const ThreadStatsSnapshot lat = p_.latency_stats.take();
+    h.latency_mean_s = lat.mean_s;
+    h.latency_max_s = lat.max_s;
+    add_thread(h, "capture", p_.capture_stats);
+    add_thread(h, "vision", p_.vision_stats);
+    add_thread(h, "control", p_.control_stats);
+    add_thread(h, "link", d_.link_stats);
+    add_thread(h, "lcm", d_.lcm_stats);
+    h.thread_count = static_cast<std::int32_t>(h.threads.size());
+    h.camera_status = d_.camera_text.get();
+    h.link_status = d_.link_status.get();
+    h.camera_reopens = static_cast<std::int64_t>(camera_.reopens);
+    h.link_reconnects = 0;
+    (void)publish_message(*d_.bus, io::kHealthChannel, h, scratch_);
+  }
+
+  Daemon::Impl& d_;
+  Pipeline& p_;
+  std::vector<std::uint8_t> scratch_;
+  RecentCommands recent_;
+  std::uint64_t malformed_ = 0;
+  cdpr::state_t state_msg_;
+  cdpr::landmarks_t landmarks_msg_;
+  std::int64_t next_health_ns_ = io::monotonic_now_ns() + 1'000'000'000;
+  std::int64_t last_health_ns_ = io::monotonic_now_ns();
+  std::uint64_t last_captured_ = 0, last_processed_ = 0;
+  std::uint64_t camera_generation_ = 0;
+  io::SourceStatus camera_;
+  StateSample state_;
+  LandmarksSample lm_;
+  AckSample ack_;
+  CalibrationSample cal_;
+};
+
+}  // namespace
+
+// lcm thread
+void Daemon::Impl::run_telemetry() {
+  name_this_thread("cdpr-lcm");
+  Telemetry t(*this);
+  t.subscribe();
+  while (!stop_pipeline.load(std::memory_order_relaxed)) t.loop_once();
+  t.flush_acks();
 }
 
 }  // namespace cdpr::runtime

@@ -1,17 +1,13 @@
-#include "cdpr/control/fixed_rate_loop.hpp"
+#include "cdpr/runtime/fixed_rate_loop.hpp"
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <ctime>
 
-namespace cdpr {
+#include "cdpr/io/frame_source.hpp"
 
-std::int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+namespace cdpr::runtime {
 
 double LoopStats::late_percentile_s(double pct) const {
   std::uint64_t total = 0;
@@ -33,7 +29,7 @@ FixedRateLoop::FixedRateLoop(double rate_hz)
 
 std::uint64_t FixedRateLoop::wait_next() {
   if (next_ns_ < 0) {
-    next_ns_ = monotonic_ns();
+    next_ns_ = io::monotonic_now_ns();
   } else {
     timespec ts{};
     ts.tv_sec = static_cast<time_t>(next_ns_ / 1'000'000'000);
@@ -41,7 +37,7 @@ std::uint64_t FixedRateLoop::wait_next() {
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
   }
-  woke_ns_ = monotonic_ns();
+  woke_ns_ = io::monotonic_now_ns();
   const std::int64_t late = std::max<std::int64_t>(0, woke_ns_ - next_ns_);
   const double late_s = static_cast<double>(late) * 1e-9;
   const auto bin = static_cast<std::size_t>(std::min<std::int64_t>(late / 1000, LoopStats::kBins));
@@ -55,7 +51,7 @@ std::uint64_t FixedRateLoop::wait_next() {
 }
 
 void FixedRateLoop::work_done() {
-  const std::int64_t now = monotonic_ns();
+  const std::int64_t now = io::monotonic_now_ns();
   stats_.max_work_s = std::max(stats_.max_work_s, static_cast<double>(now - woke_ns_) * 1e-9);
   if (now > next_ns_) {
     // Overrun: skip the deadlines already missed instead of running ticks back to back.
@@ -66,4 +62,4 @@ void FixedRateLoop::work_done() {
   }
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::runtime

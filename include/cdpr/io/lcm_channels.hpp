@@ -1,0 +1,14 @@
+// The daemon's LCM channel names (DESIGN.md "Interfaces the tools agree on"), in one place for
+// the daemon, the command client and the tools. Types in lcm/*.lcm, package cdpr.
+#pragma once
+
+namespace cdpr::io {
+
+inline constexpr const char* kCommandChannel = "CDPR_COMMAND";
+inline constexpr const char* kCommandAckChannel = "CDPR_COMMAND_ACK";
+inline constexpr const char* kStateChannel = "CDPR_STATE";
+inline constexpr const char* kLandmarksChannel = "CDPR_LANDMARKS";
+inline constexpr const char* kHealthChannel = "CDPR_HEALTH";
+inline constexpr const char* kCalibrationChannel = "CDPR_CALIBRATION";
+
+}  // namespace cdpr::io

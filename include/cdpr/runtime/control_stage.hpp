@@ -1,0 +1,53 @@
+// The control thread's step (the module that drives the pure Controller): commands from the
+// telemetry thread into Controller::submit() with their acknowledgements, the latest
+// measurement and the worker's outcomes into Controller::tick(), its requests to the
+// ControllerWorker, a state sample to the telemetry thread at the state rate, the watchdog
+// heartbeat. No lock, no allocation while running (commands and their acknowledgements
+// allocate: that is command handling).
+// Threads: the control thread (a test may call step() from its own).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "cdpr/control/controller.hpp"
+#include "cdpr/runtime/controller_worker.hpp"
+#include "cdpr/runtime/pipeline.hpp"
+
+namespace cdpr::runtime {
+
+class ControlStage {
+ public:
+  /// `state_dir`: where an applied calibration and its samples are written ("" = not written).
+  ControlStage(const Config& cfg, const RobotModel& model, MotionLink& link, Pipeline& pipeline,
+               const std::string& state_dir, bool threaded_worker = true);
+
+  /// One control period at now_ns (CLOCK_MONOTONIC).
+  void step(std::int64_t now_ns);
+  /// Shutdown, once per period after step(): the first call stops the motion; true once the
+  /// robot is at rest (or 8 s passed).
+  bool shutdown_step(std::int64_t now_ns);
+
+  const Controller& controller() const { return ctl_; }
+
+ private:
+  void take_commands(double now_s);
+  void report_finished(const ControllerStatus& st);
+  void push_state(const ControllerStatus& st, std::int64_t t0_ns);
+
+  MotionLink& link_;
+  Pipeline& p_;
+  Controller ctl_;
+  ControllerWorker worker_;
+  ControllerInput input_;
+  ControllerCommand cmd_;
+  std::uint64_t state_every_ = 1;
+  std::uint64_t ticks_ = 0;
+  std::uint64_t latency_generation_ = 0;
+  std::int64_t reported_finished_ = 0;
+  std::uint64_t calibration_generation_ = 0;
+  CommandKind active_kind_ = CommandKind::stop;
+  std::int64_t shutdown_deadline_ns_ = -1;
+};
+
+}  // namespace cdpr::runtime

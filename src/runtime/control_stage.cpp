@@ -1,0 +1,161 @@
+#include "cdpr/runtime/control_stage.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "cdpr/io/frame_source.hpp"
+
+namespace cdpr::runtime {
+
+namespace {
+
+constexpr double kStateRate_hz = 100.0;
+
+bool moving_mode(Mode m) { return m == Mode::moving || m == Mode::homing || m == Mode::calibrating; }
+
+std::string under(const std::string& dir, const char* name) { return dir.empty() ? "" : dir + "/" + name; }
+
+AckSample make_ack(const ControllerCommand& c, bool accepted, bool done, bool ok, std::string reason) {
+  AckSample a;
+  a.id = c.id;
+  a.name = to_string(c.kind);
+  a.accepted = accepted;
+  a.done = done;
+  a.succeeded = ok;
+  a.reason = std::move(reason);
+  return a;
+}
+
+CalibrationSample calibration_sample(const Controller& ctl, std::string source, bool applied, std::string reason) {
+  CalibrationSample s;
+  s.source = std::move(source);
+  s.applied = applied;
+  s.reason = std::move(reason);
+  s.robot = ctl.model().robot();
+  s.drives = ctl.model().drives();
+  for (int i = 0; i < kCables; ++i) s.length_at_zero_steps_mm[static_cast<std::size_t>(i)] = ctl.model().length_at_zero_steps_mm()[i];
+  if (const auto& cal = ctl.last_calibration(); cal && s.source == "calibrated") {
+    if (!applied) {
+      s.robot = cal->robot;
+      s.drives = cal->drives;
+      if (cal->drives.length_at_zero_steps_mm) s.length_at_zero_steps_mm = *cal->drives.length_at_zero_steps_mm;
+    }
+    s.sigma = cal->sigma;
+    s.residual_rms_mm = cal->rms_mm;
+    s.samples_used = cal->samples;
+    s.samples_rejected = static_cast<int>(cal->rejected_rows.size());
+  }
+  return s;
+}
+
+}  // namespace
+
+ControlStage::ControlStage(const Config& cfg, const RobotModel& model, MotionLink& link, Pipeline& pipeline,
+                           const std::string& state_dir, bool threaded_worker)
+    : link_(link),
+      p_(pipeline),
+      ctl_(cfg, model, link, under(state_dir, "calibration.yaml"), under(state_dir, "calibration_samples.csv")),
+      worker_(threaded_worker),
+      state_every_(static_cast<std::uint64_t>(std::max(1.0, std::round(cfg.control.loop_rate_hz / kStateRate_hz)))) {
+  const std::string source = cfg.calibration_file.empty() ? std::string("nominal") : "file:" + cfg.calibration_file;
+  (void)p_.calibrations.try_push(calibration_sample(ctl_, source, true, ""));
+}
+
+void ControlStage::take_commands(double now_s) {
+  while (p_.commands.try_pop(cmd_)) {
+    const CommandAck a = ctl_.submit(cmd_, now_s);
+    const bool immediate = cmd_.kind == CommandKind::stop || cmd_.kind == CommandKind::estop || cmd_.kind == CommandKind::clear;
+    if (!a.accepted) {
+      (void)p_.acks.try_push(make_ack(cmd_, false, true, false, a.reason));
+      continue;
+    }
+    (void)p_.acks.try_push(make_ack(cmd_, true, false, false, ""));
+    if (immediate) {
+      (void)p_.acks.try_push(make_ack(cmd_, true, true, true, ""));
+    } else {
+      active_kind_ = cmd_.kind;
+    }
+  }
+}
+
+void ControlStage::report_finished(const ControllerStatus& st) {
+  if (st.finished_id != 0 && st.finished_id != reported_finished_) {
+    reported_finished_ = st.finished_id;
+    AckSample a;
+    a.id = st.finished_id;
+    a.name = to_string(active_kind_);
+    a.accepted = true;
+    a.done = true;
+    a.succeeded = st.finished_ok;
+    a.reason = st.finished_reason;
+    if (active_kind_ == CommandKind::home) {
+      for (int i = 0; i < st.homing.iterations; ++i) a.error_mm.push_back(st.homing.error_mm[static_cast<std::size_t>(i)]);
+    }
+    (void)p_.acks.try_push(std::move(a));
+    if (active_kind_ == CommandKind::calibrate) {
+      const bool applied = st.calibration_generation != calibration_generation_;
+      (void)p_.calibrations.try_push(calibration_sample(ctl_, "calibrated", applied, applied ? "" : st.finished_reason));
+    }
+  }
+  calibration_generation_ = st.calibration_generation;
+}
+
+void ControlStage::push_state(const ControllerStatus& st, std::int64_t t0_ns) {
+  StateSample s;
+  s.utime = t0_ns / 1000;
+  s.sequence = static_cast<std::int64_t>(ticks_);
+  s.mode = st.mode;
+  copy_text(s.fault, st.fault_reason);
+  s.active_id = st.active_id;
+  s.homed = st.homed;
+  s.calibration_generation = st.calibration_generation;
+  s.commanded_mm = st.commanded_mm;
+  s.planned_mm = st.planned_mm;
+  s.measured_mm = st.measured_mm;
+  s.measured_valid = st.measured_valid;
+  s.measured_sigma_mm = st.measured_sigma_mm;
+  s.measurement_age_s = st.measurement_age_s;
+  s.correction_mm = st.correction_mm;
+  const CableLengths lengths = ctl_.model().lengths_mm(st.commanded_mm);
+  const LinkSnapshot& link_snap = link_.snapshot();
+  const MotorSteps reported = ctl_.model().steps_for_axis_mm(link_snap.reported_axis_mm);
+  for (std::size_t i = 0; i < kCables; ++i) {
+    s.cable_length_mm[i] = lengths[static_cast<int>(i)];
+    s.target_steps[i] = st.commanded_steps[i];
+    s.reported_steps[i] = reported[i];
+  }
+  s.reported_valid = link_snap.position_valid;
+  s.loop_time_s = static_cast<double>(io::monotonic_now_ns() - t0_ns) * 1e-9;
+  if (st.measurement_generation != latency_generation_ && st.measured_valid) {
+    // The frame this state used for the first time: its age now is the frame-to-state latency.
+    latency_generation_ = st.measurement_generation;
+    p_.latency_stats.record(st.measurement_age_s);
+  }
+  if (!p_.states.try_push(s)) p_.states_dropped.fetch_add(1, std::memory_order_relaxed);
+}
+
+void ControlStage::step(std::int64_t now_ns) {
+  const double now_s = static_cast<double>(now_ns) * 1e-9;
+  take_commands(now_s);
+  input_.now_s = now_s;
+  input_.latest = *p_.measurement.read().value;
+  const ControllerStatus& st = tick_controller(ctl_, worker_, input_);
+  p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
+  report_finished(st);
+  if (ticks_++ % state_every_ == 0) push_state(st, now_ns);
+}
+
+bool ControlStage::shutdown_step(std::int64_t now_ns) {
+  if (shutdown_deadline_ns_ < 0) {
+    shutdown_deadline_ns_ = now_ns + static_cast<std::int64_t>(8e9);
+    ControllerCommand stop;
+    stop.kind = CommandKind::stop;
+    (void)ctl_.submit(stop, static_cast<double>(now_ns) * 1e-9);
+  }
+  const LinkSnapshot& ls = link_.snapshot();
+  const bool at_rest = !moving_mode(ctl_.status().mode) && !ls.stop_in_progress && !ls.board_moving &&
+                       (link_.drained() || ls.fault != LinkFault::none);
+  return at_rest || now_ns > shutdown_deadline_ns_;
+}
+
+}  // namespace cdpr::runtime
