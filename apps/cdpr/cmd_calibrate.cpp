@@ -7,12 +7,12 @@
 #include <vector>
 
 #include "command.hpp"
-#include "cdpr/core/atomic_file.hpp"
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/camera_calibration.hpp"
 #include "cdpr/calib/geometry_calibration.hpp"
 #include "cdpr/calib/pose_planner.hpp"
 #include "cdpr/calib/samples.hpp"
+#include "cdpr/core/atomic_file.hpp"
 #include "cdpr/core/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
 

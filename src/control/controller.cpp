@@ -165,11 +165,9 @@ Result<Path> Controller::plan_command(const ControllerCommand& cmd, const Eigen:
       return approached(make_circle(at(0), cmd.args[2]));
     case CommandKind::square:
       return approached(make_square(at(0), cmd.args[2]));
-    case CommandKind::path: {
-      auto points = read_polyline_csv(cmd.text);
-      if (!points) return fail(points.error().message);
-      return approached(make_polyline(*points));
-    }
+    case CommandKind::path:
+      if (!cmd.points_error.empty()) return fail(cmd.points_error);
+      return approached(make_polyline(cmd.points));
     case CommandKind::calibrate: {
       const int count = cmd.args.empty() ? cfg_.servo.calibration_poses : static_cast<int>(cmd.args[0]);
       auto poses = calib::plan_calibration_poses(model_, cfg_.calibration, count, false);

@@ -1,6 +1,7 @@
 #include <cmath>
 
 #include "cdpr/control/controller.hpp"
+#include "cdpr/control/path.hpp"
 
 namespace cdpr {
 
@@ -75,6 +76,18 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
   }
   return fail("malformed command: unknown command '" + std::string(name) +
               "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate)");
+}
+
+void load_path_points(ControllerCommand& cmd) {
+  if (cmd.kind != CommandKind::path) return;
+  auto points = read_polyline_csv(cmd.text);
+  if (points) {
+    cmd.points = std::move(*points);
+    cmd.points_error.clear();
+  } else {
+    cmd.points.clear();
+    cmd.points_error = points.error().message;
+  }
 }
 
 }  // namespace cdpr

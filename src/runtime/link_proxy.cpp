@@ -4,7 +4,6 @@
 #include <chrono>
 #include <thread>
 
-#include "cdpr/runtime/fixed_rate_loop.hpp"
 
 namespace cdpr::runtime {
 

@@ -200,6 +200,7 @@ class Telemetry {
     }
     RecentCommands::Entry& entry = recent_.add(msg->id);
     auto cmd = parse_command(msg->id, msg->name, msg->args, msg->text);
+    if (cmd) load_path_points(*cmd);  // the file is read here, not on the control thread
     AckSample refusal;
     refusal.id = msg->id;
     refusal.name = msg->name;

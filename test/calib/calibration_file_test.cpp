@@ -8,10 +8,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "cdpr/core/atomic_file.hpp"
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/pose_planner.hpp"
 #include "cdpr/calib/synthetic_samples.hpp"
+#include "cdpr/core/atomic_file.hpp"
 #include "calib_support.hpp"
 
 namespace cdpr::calib {

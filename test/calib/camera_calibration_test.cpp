@@ -11,9 +11,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "cdpr/core/atomic_file.hpp"
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/camera_calibration.hpp"
+#include "cdpr/core/atomic_file.hpp"
 
 namespace cdpr::calib {
 namespace {

@@ -101,6 +101,7 @@ struct Rig {
   CommandAck send(std::int64_t id, std::string_view name, std::vector<double> args = {}, std::string text = "") {
     auto c = parse_command(id, name, args, text);
     EXPECT_TRUE(c.has_value()) << (c ? "" : c.error().message);
+    load_path_points(*c);  // as the daemon's telemetry thread does
     return ctl->submit(*c, now);
   }
 };

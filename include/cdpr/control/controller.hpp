@@ -12,7 +12,7 @@
 // move and average servo.frames_per_measurement frames captured after that.
 //
 // Threads: every method on the control thread. tick() does not allocate while streaming or
-// measuring; submit() plans (allocates; a `path` command reads its CSV file).
+// measuring; submit() plans (allocates).
 #pragma once
 
 #include <cstdint>
@@ -47,12 +47,20 @@ struct ControllerCommand {
   CommandKind kind = CommandKind::stop;
   std::vector<double> args;  ///< goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | calibrate [N]
   std::string text;          ///< path: the polyline CSV file
+  /// path: the polyline read from `text` by load_path_points() (off the control thread), or
+  /// why it could not be read.
+  std::vector<Eigen::Vector2d> points;
+  std::string points_error;
 };
 
 /// Builds a command from its name and arguments (as `cdpr ctl` and CDPR_COMMAND carry them);
 /// a malformed one (unknown name, wrong argument count, non-finite numbers) is an Error.
 Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, std::span<const double> args,
                                         std::string_view text);
+
+/// A path command's file into cmd.points (or cmd.points_error); other commands are left alone.
+/// File I/O: the caller's thread (the daemon's telemetry thread), never the control thread.
+void load_path_points(ControllerCommand& cmd);
 
 struct CommandAck {
   std::int64_t id = 0;
