@@ -466,24 +466,7 @@ void Controller::stream_tick(double now_s) {
   refresh_corrections();
   loop_.tick(now_s);
   if (raw_move_) {
-    switch (loop_.state()) {
-      case MotionLoopState::done:
-        phase_ = Phase::none;
-        status_.commanded_steps = raw_target_;
-        after_move(now_s);
-        break;
-      case MotionLoopState::stopped:
-        phase_ = Phase::none;
-        pose_synced_ = false;
-        status_.mode = Mode::holding;
-        finish(false, "stopped");
-        break;
-      case MotionLoopState::fault:
-        enter_fault(loop_.error().empty() ? "motion fault" : loop_.error());
-        break;
-      default:
-        break;
-    }
+    check_move_ended(now_s);
     return;
   }
   const double elapsed = loop_.track().elapsed_s;
@@ -494,13 +477,20 @@ void Controller::stream_tick(double now_s) {
   status_.commanded_steps = segments_[idx].steps;
   status_.correction_mm = servo_during_move_ ? servo_.correction_mm() : status_.correction_mm;
   if (servo_during_move_) servo_.record(now_s, status_.planned_mm, status_.commanded_mm);
+  check_move_ended(now_s);
+}
 
+void Controller::check_move_ended(double now_s) {
   switch (loop_.state()) {
     case MotionLoopState::done:
       phase_ = Phase::none;
-      status_.planned_mm = trajectory_->path().end_mm();
-      status_.commanded_mm = status_.planned_mm + applied_correction_.back();
-      status_.commanded_steps = segments_.back().steps;
+      if (raw_move_) {
+        status_.commanded_steps = raw_target_;
+      } else {
+        status_.planned_mm = trajectory_->path().end_mm();
+        status_.commanded_mm = status_.planned_mm + applied_correction_.back();
+        status_.commanded_steps = segments_.back().steps;
+      }
       after_move(now_s);
       break;
     case MotionLoopState::stopped:
@@ -573,80 +563,86 @@ bool Controller::collect_measurement(const EffectorMeasurement& m, double now_s,
 void Controller::after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
   phase_ = Phase::none;
   if (status_.mode == Mode::homing) {
-    if (!found) {
-      enter_fault("homing: the camera did not see the effector");
-      return;
-    }
-    const HomingState hs = homing_->update(mean, sigma);
-    status_.homing.iterations = homing_->iterations();
-    for (int i = 0; i < homing_->iterations(); ++i) {
-      status_.homing.error_mm[static_cast<std::size_t>(i)] = homing_->iteration(i).error_mm;
-    }
-    if (hs == HomingState::done) {
-      status_.homed = true;
-      // At rest the robot sits on home when commanded homing's last pose: that offset is the
-      // model error here, and the best first guess of the path correction.
-      status_.correction_mm = status_.commanded_mm - model_.home_mm();
-      status_.planned_mm = model_.home_mm();
-      servo_.set_correction(status_.correction_mm);
+    homing_measured(mean, sigma, found, now_s);
+  } else if (status_.mode == Mode::calibrating) {
+    calibration_measured(mean, sigma, found, now_s);
+  }
+}
+
+void Controller::homing_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
+  if (!found) {
+    enter_fault("homing: the camera did not see the effector");
+    return;
+  }
+  const HomingState hs = homing_->update(mean, sigma);
+  status_.homing.iterations = homing_->iterations();
+  for (int i = 0; i < homing_->iterations(); ++i) {
+    status_.homing.error_mm[static_cast<std::size_t>(i)] = homing_->iteration(i).error_mm;
+  }
+  if (hs == HomingState::done) {
+    status_.homed = true;
+    // At rest the robot sits on home when commanded homing's last pose: that offset is the
+    // model error here, and the best first guess of the path correction.
+    status_.correction_mm = status_.commanded_mm - model_.home_mm();
+    status_.planned_mm = model_.home_mm();
+    servo_.set_correction(status_.correction_mm);
+    status_.mode = Mode::holding;
+    finish(true, "");
+  } else if (hs == HomingState::failed) {
+    status_.mode = Mode::holding;
+    finish(false, "homing failed: " + std::string(homing_->failure()));
+  } else {
+    servo_during_move_ = false;
+    if (auto r = start_move(make_line(status_.commanded_mm, homing_->command_mm()), now_s); !r) {
       status_.mode = Mode::holding;
-      finish(true, "");
-    } else if (hs == HomingState::failed) {
+      finish(false, "homing: " + r.error().message);
+    }
+  }
+}
+
+void Controller::calibration_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
+  calib::CalibrationSample s;
+  s.steps = status_.commanded_steps;
+  if (found) {
+    s.camera_mm = mean;
+    s.camera_sigma_mm = Eigen::Vector2d::Constant(std::max(sigma, 1e-3));
+  }
+  if (calibration_state_ == 1) {
+    // Hanging: the upper cables hold the robot, the paid-out lower ones are known slack.
+    double mean_y = 0;
+    for (const auto& a : model_.robot().anchors_mm) mean_y += a.y() / kCables;
+    for (std::size_t i = 0; i < kCables; ++i) {
+      s.cable_state[i] = model_.robot().anchors_mm[i].y() > mean_y ? calib::CableState::slack : calib::CableState::taut;
+    }
+  }
+  samples_.push_back(s);
+  if (calibration_state_ == 1) {
+    calibration_state_ = 2;
+    if (auto r = start_cable_move(lower_cables_moved(-cfg_.servo.calibration_pull_mm), now_s); !r) {
       status_.mode = Mode::holding;
-      finish(false, "homing failed: " + std::string(homing_->failure()));
-    } else {
-      servo_during_move_ = false;
-      if (auto r = start_move(make_line(status_.commanded_mm, homing_->command_mm()), now_s); !r) {
-        status_.mode = Mode::holding;
-        finish(false, "homing: " + r.error().message);
-      }
+      finish(false, "calibration: " + r.error().message);
     }
     return;
   }
-  if (status_.mode == Mode::calibrating) {
-    calib::CalibrationSample s;
-    s.steps = status_.commanded_steps;
-    if (found) {
-      s.camera_mm = mean;
-      s.camera_sigma_mm = Eigen::Vector2d::Constant(std::max(sigma, 1e-3));
-    }
-    if (calibration_state_ == 1) {
-      // Hanging: the upper cables hold the robot, the paid-out lower ones are known slack.
-      double mean_y = 0;
-      for (const auto& a : model_.robot().anchors_mm) mean_y += a.y() / kCables;
-      for (std::size_t i = 0; i < kCables; ++i) {
-        s.cable_state[i] = model_.robot().anchors_mm[i].y() > mean_y ? calib::CableState::slack : calib::CableState::taut;
-      }
-    }
-    samples_.push_back(s);
-    if (calibration_state_ == 1) {
-      calibration_state_ = 2;
-      if (auto r = start_cable_move(lower_cables_moved(-cfg_.servo.calibration_pull_mm), now_s); !r) {
-        status_.mode = Mode::holding;
-        finish(false, "calibration: " + r.error().message);
-      }
-      return;
-    }
-    calibration_state_ = 0;
-    ++status_.calibration_pose;
-    const auto next = static_cast<std::size_t>(status_.calibration_pose);
-    if (next < calibration_poses_.size()) {
-      servo_during_move_ = false;
-      if (auto r = start_move(make_line(status_.commanded_mm, calibration_poses_[next]), now_s); !r) {
-        status_.mode = Mode::holding;
-        finish(false, "calibration: " + r.error().message);
-      }
-      return;
-    }
-    // Back home before solving: the last pose may sit on the workspace margin, and re-expressed
-    // in the new model (or left in a hanging state) it could lie just outside, where no path may
-    // start.
+  calibration_state_ = 0;
+  ++status_.calibration_pose;
+  const auto next = static_cast<std::size_t>(status_.calibration_pose);
+  if (next < calibration_poses_.size()) {
     servo_during_move_ = false;
-    calibration_returning_ = true;
-    if (auto r = start_move(make_line(status_.commanded_mm, model_.home_mm()), now_s); !r) {
-      calibration_returning_ = false;
-      start_solve();
+    if (auto r = start_move(make_line(status_.commanded_mm, calibration_poses_[next]), now_s); !r) {
+      status_.mode = Mode::holding;
+      finish(false, "calibration: " + r.error().message);
     }
+    return;
+  }
+  // Back home before solving: the last pose may sit on the workspace margin, and re-expressed
+  // in the new model (or left in a hanging state) it could lie just outside, where no path may
+  // start.
+  servo_during_move_ = false;
+  calibration_returning_ = true;
+  if (auto r = start_move(make_line(status_.commanded_mm, model_.home_mm()), now_s); !r) {
+    calibration_returning_ = false;
+    start_solve();
   }
 }
 

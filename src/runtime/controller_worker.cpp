@@ -1,5 +1,8 @@
 #include "cdpr/runtime/controller_worker.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <cstdio>
 
 #include "cdpr/calib/geometry_calibration.hpp"
@@ -14,6 +17,8 @@ void merge(ControllerWorker::Outcome& from, ControllerInput& into) {
   if (from.written) into.calibration_written = std::move(from.written);
   from = {};
 }
+
+void name_worker_thread() { pthread_setname_np(pthread_self(), "cdpr-worker"); }
 
 }  // namespace
 
@@ -86,6 +91,11 @@ const ControllerStatus& tick_controller(Controller& ctl, ControllerWorker& worke
 }
 
 void ControllerWorker::run() {
+  // Created by the control thread, which may run SCHED_FIFO: a solve must never compete with
+  // the real-time threads, so the worker runs under normal scheduling whatever its creator has.
+  sched_param normal{};
+  (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+  name_worker_thread();
   while (true) {
     const std::uint64_t seen = posted_.load(std::memory_order_acquire);
     if (ControllerRequests* job = jobs_.front()) {

@@ -188,12 +188,16 @@ class Controller {
   /// (positive pays out).
   MotorSteps lower_cables_moved(double delta_mm) const;
   void stream_tick(double now_s);
+  /// The move streaming ended (done, stopped, fault): what comes next.
+  void check_move_ended(double now_s);
   void finish(bool ok, std::string reason);
   void enter_fault(std::string reason);
   void begin_measurement(double now_s);
   bool collect_measurement(const EffectorMeasurement& m, double now_s, Eigen::Vector2d& mean, double& sigma);
   void after_move(double now_s);
   void after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
+  void homing_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
+  void calibration_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
   void refresh_corrections();
   void measure_tick(const EffectorMeasurement& m, double now_s);
   void on_solved(const Result<calib::GeometryCalibration>& result);

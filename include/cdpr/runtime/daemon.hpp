@@ -2,9 +2,10 @@
 // (FrameSource -> pooled YCbCr frame -> SPSC ring, oldest dropped and counted when vision is
 // behind), a vision thread (LandmarkDetector, tracking -> latest measurement in a triple buffer,
 // landmarks to the lcm thread), the control thread (fixed rate: commands, Controller::tick,
-// state samples, watchdog heartbeat), the link thread (the grbl board behind LinkProxy) and the
-// lcm thread (commands in with acknowledgements, telemetry out, health once a second). The
-// main thread (apps/cdpr-servod) handles signals and systemd.
+// state samples, watchdog heartbeat; its worker thread solves calibrations and writes their
+// files), the link thread (the grbl board behind LinkProxy) and the lcm thread (commands in with
+// acknowledgements, telemetry out, health once a second). The main thread (apps/cdpr-servod)
+// handles signals and systemd. Stages and hand-overs: runtime/pipeline.hpp, docs/ARCHITECTURE.md.
 //
 // With `board.port: sim` the board is the simulated grbl board on a pseudo-terminal (the link
 // talks to it through the real pty) and the robot behind it is sim/SimRobot with the hidden true
