@@ -61,6 +61,11 @@ if(TARGET cdpr_uvc_tests)
   target_compile_options(cdpr_uvc_tests PRIVATE -Wno-missing-field-initializers)
 endif()
 
+# pipeline_alloc_test interposes pthread_mutex_lock: the shared libraries' calls must reach it.
+if(TARGET cdpr_runtime_tests)
+  target_link_options(cdpr_runtime_tests PRIVATE -Wl,--export-dynamic-symbol=pthread_mutex_lock)
+endif()
+
 # Every fuzz target's corpus (fuzz/corpus/<name without fuzz_>/) is replayed with GCC, so the
 # inputs fuzzing found keep being checked: one replay binary per target.
 file(GLOB fuzz_targets CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/fuzz/fuzz_*.cpp)

@@ -13,6 +13,7 @@
 
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/camera_calibration.hpp"
+#include "cdpr/core/atomic_file.hpp"
 
 namespace cdpr::calib {
 namespace {
