@@ -239,7 +239,7 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
     w.skip(8);   // vision_time_s
     w.count(kLandmarkMin);
   } else if (type_name == "health_t") {
-    w.skip(9 * 8);  // utime, instance_id ... latency_max_s
+    w.skip(10 * 8);  // utime, instance_id ... frames_lost ... latency_max_s
     w.count(kThreadHealthMin);
   } else if (type_name == "calibration_t") {
     w.skip(8);   // utime

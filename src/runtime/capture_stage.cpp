@@ -10,7 +10,13 @@ namespace cdpr::runtime {
 
 CaptureStage::CaptureStage(io::FrameSource& source, Pipeline& pipeline, double frame_timeout_s)
     : source_(source), p_(pipeline), frame_timeout_s_(frame_timeout_s), last_frame_ns_(io::monotonic_now_ns()) {
-  publish(source_.status());
+  publish(source_status());
+}
+
+io::SourceStatus CaptureStage::source_status() const {
+  io::SourceStatus s = source_.status();
+  s.frames_lost = source_.frames_lost();
+  return s;
 }
 
 void CaptureStage::publish(const io::SourceStatus& s) {
@@ -33,11 +39,11 @@ CaptureStage::Step CaptureStage::step(double grab_timeout_s) {
     if (const auto dropped = p_.frames.push_drop_oldest(*handle)) p_.pool->release(*dropped);
     p_.frames_ready.fetch_add(1, std::memory_order_release);
     p_.frames_ready.notify_one();
-    publish(source_.status());
+    publish(source_status());
     return Step::frame;
   }
   p_.pool->release(*handle);
-  io::SourceStatus s = source_.status();
+  io::SourceStatus s = source_status();
   if (!got) {
     // Corrupt frame or device error: counted, reported, and the source carries on (a
     // ReopeningSource reopens the camera with back-off).

@@ -3,6 +3,7 @@
 #include <pthread.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <random>
 #include <thread>
@@ -38,15 +39,15 @@ Result<std::unique_ptr<io::FrameSource>> open_source(Daemon::Impl& d) {
     return std::unique_ptr<io::FrameSource>(std::move(*f));
   }
   if (c.source == "v4l2") {
-    io::V4l2Options o;
-    o.device = c.device;
-    o.width_px = c.width_px;
-    o.height_px = c.height_px;
-    o.fps = c.fps;
-    o.pixel_formats = c.pixel_formats;
+    const io::V4l2Options o = io::v4l2_options(c);
+    // Runs at start and on every reopen (capture thread): a control the camera refused or
+    // rounded is said once per open, on stderr (the journal).
     auto opener = [o]() -> Result<std::unique_ptr<io::FrameSource>> {
       auto cam = io::V4l2Camera::open(o);
       if (!cam) return fail(cam.error().message);
+      if (const std::string p = (*cam)->control_problems(); !p.empty()) {
+        std::fprintf(stderr, "cdpr-servod: camera controls: %s\n", p.c_str());
+      }
       return std::unique_ptr<io::FrameSource>(std::move(*cam));
     };
     // A camera missing at start is not fatal either: the source keeps trying with back-off.

@@ -275,6 +275,7 @@ class Telemetry {
     h.camera_status = d_.camera_text.get();
     h.link_status = d_.link_status.get();
     h.camera_reopens = static_cast<std::int64_t>(camera_.reopens);
+    h.frames_lost = static_cast<std::int64_t>(camera_.frames_lost);
     h.link_reconnects = 0;
     (void)publish_message(*d_.bus, io::kHealthChannel, h, scratch_);
   }

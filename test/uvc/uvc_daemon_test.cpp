@@ -16,6 +16,8 @@
 #include <functional>
 #include <thread>
 
+#include "cdpr/control/path.hpp"
+#include "cdpr/control/path_error.hpp"
 #include "cdpr/core/config.hpp"
 #include "cdpr/io/command_client.hpp"
 #include "cdpr/io/lcm_bus.hpp"
@@ -113,8 +115,8 @@ TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
       << daemon.status_line();
   EXPECT_GE(lcm.health.frames_corrupt, 1);  // the unplug's error, counted
   EXPECT_GE(cam.stats().opens, 2u);
-  // Not asserted: health.camera_reopens. The capture thread copies the count only when a grab
-  // times out, so on a camera that delivers every frame in time it stays 0 after a reopen.
+  // The reopen is counted in the health message while frames flow again.
+  ASSERT_TRUE(lcm.wait_for([&] { return lcm.health.camera_reopens >= 1; }, 5)) << daemon.status_line();
   EXPECT_GE(rendered.load(), 20);
   daemon.shutdown(5.0);
   d->reset();  // the daemon owns the camera until it is destroyed
@@ -208,6 +210,47 @@ TEST(UvcDaemon, HomesTheRobotSeenThroughTheEmulatedCamera) {
   EXPECT_GT(homed.error_mm.front(), 1.0);  // the nominal geometry misses home; the camera corrects it
   EXPECT_LE(homed.error_mm.back(), 0.2);
   EXPECT_GE(loop.cam->stats().frames_sent, 30u);
+}
+
+// The closed-loop acceptance run of the simulator (home, calibrate, home, circle, square) with
+// every frame going through V4L2 -> MJPEG -> vision, within the same bounds after calibration.
+PathErrorStats recorded_path_error(ClosedLoop& loop, const std::string& name, std::vector<double> args, const Path& path) {
+  std::vector<io::RecordRow> rows;
+  const io::CommandWaitOptions wait{.ack_timeout_s = 10, .retransmit_s = 0.3, .wait_done = true, .done_timeout_s = 120};
+  auto r = loop.client->send({name, std::move(args), ""}, wait, 0, &rows);
+  EXPECT_TRUE(r && r->outcome == io::CommandOutcome::succeeded) << (r ? r->reason : r.error().message);
+  std::vector<Eigen::Vector2d> points;
+  for (const auto& row : rows) {
+    if (row.measured_valid) points.emplace_back(row.x_mm, row.y_mm);
+  }
+  return path_error(path, points);
+}
+
+TEST(UvcDaemon, CalibratedCircleAndSquareWithinTheSimulatorBounds) {
+  ClosedLoop loop;
+  ASSERT_TRUE(loop.client);
+  ASSERT_EQ(loop.send("home", {}).outcome, io::CommandOutcome::succeeded) << loop.daemon->status_line();
+  const io::CommandWaitOptions long_wait{.ack_timeout_s = 10, .retransmit_s = 0.3, .wait_done = true, .done_timeout_s = 600};
+  auto cal = loop.client->send({"calibrate", {}, ""}, long_wait);
+  ASSERT_TRUE(cal && cal->outcome == io::CommandOutcome::succeeded) << (cal ? cal->reason : "") << " " << loop.daemon->status_line();
+  ASSERT_EQ(loop.send("goto", {495, 430}).outcome, io::CommandOutcome::succeeded);
+  const io::CommandReply home = loop.send("home", {});
+  ASSERT_EQ(home.outcome, io::CommandOutcome::succeeded) << home.reason;
+  ASSERT_FALSE(home.error_mm.empty());
+  EXPECT_LE(home.error_mm.size(), 3u);
+  EXPECT_LE(home.error_mm.back(), 0.1);
+  ASSERT_EQ(loop.send("goto", {520, 450}).outcome, io::CommandOutcome::succeeded);
+  const PathErrorStats circle = recorded_path_error(loop, "circle", {470, 450, 50}, *make_circle({470, 450}, 50));
+  ASSERT_EQ(loop.send("goto", {420, 400}).outcome, io::CommandOutcome::succeeded);
+  const PathErrorStats square = recorded_path_error(loop, "square", {470, 450, 100}, *make_square({470, 450}, 100));
+  std::printf("[ measured ] through V4L2 after calibration (camera-measured): circle RMS %.3f max %.3f mm (%zu frames), "
+              "square RMS %.3f max %.3f mm (%zu frames)\n",
+              circle.rms_mm, circle.max_mm, circle.count, square.rms_mm, square.max_mm, square.count);
+  for (const PathErrorStats* e : {&circle, &square}) {
+    EXPECT_GT(e->count, 30u);
+    EXPECT_LE(e->rms_mm, 0.3);
+    EXPECT_LE(e->max_mm, 0.6);
+  }
 }
 
 bool wait_until(const std::function<bool()>& done, double timeout_s) {

@@ -42,7 +42,7 @@ class Recovering {
       auto g = src_.grab(buf_, 0.1);
       if (!g) {
         r.errors.push_back(g.error().message);
-        statuses.push_back(src_.status());
+        statuses.push_back(io::to_string(src_.status()));
       } else if (*g == io::GrabStatus::frame) {
         ++r.frames;
         r.sequence.push_back(buf_.sequence);
@@ -77,7 +77,7 @@ TEST(UvcFaults, UnplugAndReplugEndsInAReopenWithBackoff) {
   EXPECT_TRUE(contains(rec.statuses[0], "reopening in 0.5 s: /dev/video-fake0: camera stopped"));
   EXPECT_TRUE(contains(rec.statuses[2], "reopening in 2.0 s"));
   EXPECT_EQ(rec.source().reopens(), 1u);
-  EXPECT_EQ(rec.source().status(), "ok");
+  EXPECT_EQ(io::to_string(rec.source().status()), "ok");
   // Frames 0..9, then the new stream numbered from 0 again, 3.5 s after the unplug.
   ASSERT_GT(r.frames, 10);
   EXPECT_EQ(r.sequence[9], 9u);
@@ -150,7 +150,7 @@ TEST(UvcFaults, UnplugForGoodKeepsRetryingAtTheCap) {
   EXPECT_EQ(r.frames, 2);
   EXPECT_GE(r.errors.size(), 9u);
   EXPECT_LE(r.errors.size(), 11u);
-  EXPECT_TRUE(contains(rec.source().status(), "No such file or directory"));
+  EXPECT_TRUE(contains(io::to_string(rec.source().status()), "No such file or directory"));
   EXPECT_EQ(cam.stats().open_fds, 0);
   EXPECT_EQ(cam.stats().live_mappings, 0);
 }

@@ -105,7 +105,7 @@ TEST(UvcMjpeg, ReopeningSourceKeepsTheCameraThroughBadFrames) {
     if (!r) {
       ++errors;
       EXPECT_TRUE(src.last_error_was_frame());
-      EXPECT_EQ(src.status(), "ok");
+      EXPECT_EQ(io::to_string(src.status()), "ok");
     } else if (*r == io::GrabStatus::frame) {
       ++frames;
     }

@@ -33,6 +33,7 @@ struct SourceStatus {
   };
   State state = State::ok;
   std::uint64_t reopens = 0;  ///< times a lost source was opened again
+  std::uint64_t frames_lost = 0;  ///< the source's frames_lost() (filled in by the capture thread)
   /// The source notices silence itself (and reopens); else the capture thread reports it.
   bool watches_silence = false;
   double seconds = 0;

@@ -27,6 +27,7 @@ class CaptureStage {
 
  private:
   void publish(const io::SourceStatus& s);
+  io::SourceStatus source_status() const;  // status() with the source's lost-frame count
 
   io::FrameSource& source_;
   Pipeline& p_;
