@@ -13,15 +13,6 @@ namespace {
 
 using fake_uvc::FakeUvc;
 
-std::vector<std::uint8_t> planes(const io::FrameBuffer& buf) {
-  const YCbCrView v = buf.view();
-  std::vector<std::uint8_t> out;
-  for (const PlaneView* p : {&v.y, &v.cb, &v.cr}) {
-    for (int y = 0; y < p->height; ++y) out.insert(out.end(), p->row(y), p->row(y) + p->width);
-  }
-  return out;
-}
-
 // A frame's planes are the same with and without its DHT, decoded directly and through the camera.
 void check_dht_less(const std::vector<std::uint8_t>& jpeg) {
   ASSERT_TRUE(fake_uvc::has_dht(jpeg));

@@ -17,16 +17,6 @@ namespace {
 
 using fake_uvc::FakeUvc;
 
-// The planes a camera delivered into `buf` (visible part only), for comparison.
-std::vector<std::uint8_t> planes(const io::FrameBuffer& buf) {
-  const YCbCrView v = buf.view();
-  std::vector<std::uint8_t> out;
-  for (const PlaneView* p : {&v.y, &v.cb, &v.cr}) {
-    for (int y = 0; y < p->height; ++y) out.insert(out.end(), p->row(y), p->row(y) + p->width);
-  }
-  return out;
-}
-
 std::vector<std::uint8_t> yuyv_frame(std::uint32_t padding_bytes, const std::vector<std::uint8_t>& jpeg, std::uint32_t* pitch) {
   fake_uvc::Config cfg;
   cfg.frames = fake_uvc::jpeg_frames({jpeg});

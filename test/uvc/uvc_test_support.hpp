@@ -21,6 +21,16 @@ inline std::vector<std::vector<std::uint8_t>> scenes(int w, int h, int count, in
   return out;
 }
 
+/// The planes a camera delivered into `buf` (visible part only), for comparison.
+inline std::vector<std::uint8_t> planes(const io::FrameBuffer& buf) {
+  const YCbCrView v = buf.view();
+  std::vector<std::uint8_t> out;
+  for (const PlaneView* p : {&v.y, &v.cb, &v.cr}) {
+    for (int y = 0; y < p->height; ++y) out.insert(out.end(), p->row(y), p->row(y) + p->width);
+  }
+  return out;
+}
+
 inline fake_uvc::Config camera_serving(int w, int h, int count = 2) {
   fake_uvc::Config c;
   c.frames = fake_uvc::jpeg_frames(scenes(w, h, count));
