@@ -10,7 +10,7 @@
 #include "cdpr/calib/geometry_calibration.hpp"
 #include "cdpr/calib/pose_planner.hpp"
 #include "cdpr/calib/synthetic_samples.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 
 namespace {
 

@@ -13,8 +13,8 @@
 #include <cdpr/state_t.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/io/frame_pool.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/robot/robot_model.hpp"
@@ -31,7 +31,7 @@ struct Frames {
   Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   std::vector<std::vector<std::uint8_t>> jpegs;
   Frames() {
-    auto cam = sim::SimCamera::create(cfg);
+    auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
     if (!cam) throw std::runtime_error(cam.error().message);
     for (int i = 0; i < 8; ++i) {
       std::vector<std::uint8_t> j;
@@ -82,7 +82,7 @@ void BM_Stage_ControlTick(benchmark::State& state) {
   const Frames& f = frames();
   runtime::LinkChannel channel;
   runtime::LinkProxy proxy(channel, 0.1);
-  Controller ctl(f.cfg, *RobotModel::create(f.cfg.robot, f.cfg.drives), proxy);
+  Controller ctl(controller_options(f.cfg), *RobotModel::create(f.cfg.robot, f.cfg.drives), proxy);
   ControllerInput in;
   EffectorMeasurement& m = in.latest;
   m.found = true;
@@ -122,7 +122,7 @@ void BM_Project_FrameToState(benchmark::State& state) {
   auto det = vision::LandmarkDetector::create(f.cfg.vision);
   runtime::LinkChannel channel;
   runtime::LinkProxy proxy(channel, 0.1);
-  Controller ctl(f.cfg, *RobotModel::create(f.cfg.robot, f.cfg.drives), proxy);
+  Controller ctl(controller_options(f.cfg), *RobotModel::create(f.cfg.robot, f.cfg.drives), proxy);
   cdpr::state_t s{};
   s.cable_count = 4;
   s.cable_length_mm.assign(4, 0.0);

@@ -9,7 +9,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/sim/scene.hpp"
 #include "cdpr/sim/sim_camera.hpp"
 
@@ -18,7 +18,7 @@ namespace {
 std::unique_ptr<cdpr::sim::SimCamera> camera_for(const std::string& scene, benchmark::State& state) {
   cdpr::Config cfg = cdpr::load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   cfg.sim.camera.scene = scene;
-  auto cam = cdpr::sim::SimCamera::create(cfg);
+  auto cam = cdpr::sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   if (!cam) {
     state.SkipWithError(cam.error().message.c_str());
     return nullptr;

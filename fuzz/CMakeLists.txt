@@ -16,6 +16,9 @@ foreach(src ${targets})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+if(TARGET fuzz_config)
+  target_link_libraries(fuzz_config PRIVATE cdpr_config)  # the whole file's reader
+endif()
 
 # The image target builds the io sources that read image files into itself, so the fuzz build
 # needs only core, robot and vision (not the serial, LCM and grbl parts of io and their layers).

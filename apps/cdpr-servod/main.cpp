@@ -14,7 +14,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/core/yaml_reader.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/runtime/daemon.hpp"

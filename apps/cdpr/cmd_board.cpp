@@ -14,7 +14,7 @@
 #include "cdpr/control/motion_loop.hpp"
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/trajectory.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/io/grbl_link.hpp"
 #include "cdpr/io/grbl_settings.hpp"
 #include "cdpr/robot/robot_model.hpp"

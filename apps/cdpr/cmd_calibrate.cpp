@@ -12,8 +12,8 @@
 #include "cdpr/calib/geometry_calibration.hpp"
 #include "cdpr/calib/pose_planner.hpp"
 #include "cdpr/calib/samples.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/core/atomic_file.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
 namespace cdpr::cli {

@@ -19,9 +19,9 @@
 #include <vector>
 
 #include "command.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
 #include "cdpr/control/path.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/io/command_client.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 

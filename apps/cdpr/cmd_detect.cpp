@@ -17,7 +17,7 @@
 
 #include "command.hpp"
 #include "cdpr/calib/camera_file.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/eval/frame_eval.hpp"
 #include "cdpr/io/image_file.hpp"
 #include "cdpr/vision/detector.hpp"

@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "command.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/robot/tensions.hpp"
 #include "cdpr/robot/workspace.hpp"

@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "command.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/sim/grbl_sim.hpp"
 

@@ -4,8 +4,6 @@
 #include <cstring>
 #include <fmt/format.h>
 
-#include "cdpr/core/config.hpp"
-
 namespace cdpr::calib {
 
 namespace {

@@ -28,7 +28,7 @@ void order_for_travel(std::vector<Eigen::Vector2d>& poses, Eigen::Vector2d from)
 
 }  // namespace
 
-Controller::Controller(const Config& cfg, RobotModel model, MotionLink& link, std::string calibration_out,
+Controller::Controller(const ControllerOptions& cfg, RobotModel model, MotionLink& link, std::string calibration_out,
                        std::string samples_out)
     : cfg_(cfg),
       model_(std::move(model)),

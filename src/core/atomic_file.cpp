@@ -7,9 +7,14 @@
 #include <cerrno>
 #include <cstring>
 
-#include "cdpr/core/config.hpp"
-
 namespace cdpr {
+
+std::string directory_of(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  if (slash == 0) return "/";
+  return path.substr(0, slash);
+}
 
 namespace {
 std::string errno_text() { return std::strerror(errno); }

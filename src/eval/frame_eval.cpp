@@ -11,7 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cdpr/calib/camera_file.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
+#include "cdpr/core/atomic_file.hpp"
 #include "cdpr/io/jpeg_planes.hpp"
 #include "cdpr/vision/detector.hpp"
 

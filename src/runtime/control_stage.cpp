@@ -54,7 +54,7 @@ ControlStage::ControlStage(const Config& cfg, const RobotModel& model, MotionLin
                            const std::string& state_dir, bool threaded_worker)
     : link_(link),
       p_(pipeline),
-      ctl_(cfg, model, link, under(state_dir, "calibration.yaml"), under(state_dir, "calibration_samples.csv")),
+      ctl_(controller_options(cfg), model, link, under(state_dir, "calibration.yaml"), under(state_dir, "calibration_samples.csv")),
       worker_(threaded_worker),
       state_every_(static_cast<std::uint64_t>(std::max(1.0, std::round(cfg.control.loop_rate_hz / kStateRate_hz)))) {
   const std::string source = cfg.calibration_file.empty() ? std::string("nominal") : "file:" + cfg.calibration_file;

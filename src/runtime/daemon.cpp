@@ -114,7 +114,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
 
   BoardConfig board = cfg.board;
   if (board.port == "sim") {
-    auto robot = SimRobot::create(cfg);
+    auto robot = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
     if (!robot) return fail("simulated robot: " + robot.error().message);
     d->sim_robot = std::make_unique<SimRobot>(std::move(*robot));
     GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);

@@ -30,7 +30,7 @@ SimCameraSource::SimCameraSource(std::unique_ptr<sim::SimCamera> camera, PoseFn 
 
 Result<std::unique_ptr<SimCameraSource>> SimCameraSource::create(const Config& cfg, PoseFn pose) {
   if (!pose) return fail("sim camera: no pose callback");
-  auto cam = sim::SimCamera::create(cfg);
+  auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   if (!cam) return std::unexpected(cam.error());
   SimCameraSourceOptions o;
   o.rate_hz = cfg.sim.camera.rate_hz;

@@ -15,8 +15,8 @@
 #include <poll.h>
 #include <unistd.h>
 
-#include "cdpr/core/config_board.hpp"
-#include "cdpr/core/config_sim.hpp"
+#include "cdpr/io/board_options.hpp"
+#include "cdpr/sim/sim_options.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/sim/pty.hpp"
 

@@ -121,10 +121,11 @@ int reflect101(int i, int n) {
 
 }  // namespace
 
-Result<std::unique_ptr<SimCamera>> SimCamera::create(const Config& cfg) {
-  auto robot = SimRobot::create(cfg);
+Result<std::unique_ptr<SimCamera>> SimCamera::create(const RobotConfig& robot_cfg, const DrivesConfig& drives,
+                                                     const VisionConfig& vision, const SimConfig& sim) {
+  auto robot = SimRobot::create(robot_cfg, drives, sim);
   if (!robot) return std::unexpected(robot.error());
-  auto spec = category_spec(cfg.sim.camera.scene, 0, kFrameSetSeed);
+  auto spec = category_spec(sim.camera.scene, 0, kFrameSetSeed);
   if (!spec) return std::unexpected(spec.error());
   const auto& anchors = robot->truth().robot().anchors_mm;
   Eigen::Vector2d lo = anchors[0], hi = anchors[0];
@@ -137,13 +138,13 @@ Result<std::unique_ptr<SimCamera>> SimCamera::create(const Config& cfg) {
   spec->frame_min_mm = lo - Eigen::Vector2d(30, 50);
   spec->frame_max_mm = hi + Eigen::Vector2d(30, 50);
   spec->fixed_landmarks.clear();
-  for (const auto& f : cfg.vision.fixed_landmarks) spec->fixed_landmarks.push_back({f.name, f.size_mm, f.center_mm});
-  spec->effector_size_mm = cfg.vision.effector_size_mm;
+  for (const auto& f : vision.fixed_landmarks) spec->fixed_landmarks.push_back({f.name, f.size_mm, f.center_mm});
+  spec->effector_size_mm = vision.effector_size_mm;
   // The effector plane is the robot's, so the vision section that measures it must agree.
-  spec->effector_plane_offset_mm = cfg.vision.effector_plane_offset_mm;
+  spec->effector_plane_offset_mm = vision.effector_plane_offset_mm;
   SimCameraOptions options;
-  options.jpeg_quality = cfg.sim.camera.jpeg_quality;
-  options.seed = cfg.sim.seed;
+  options.jpeg_quality = sim.camera.jpeg_quality;
+  options.seed = sim.seed;
   return create(std::move(*spec), options);
 }
 

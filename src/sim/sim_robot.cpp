@@ -6,12 +6,13 @@
 
 namespace cdpr {
 
-Result<SimRobot> SimRobot::create(const Config& cfg) {
-  auto nominal = RobotModel::create(cfg.robot, cfg.drives);
+Result<SimRobot> SimRobot::create(const RobotConfig& nominal_robot, const DrivesConfig& nominal_drives,
+                                  const SimConfig& sim) {
+  auto nominal = RobotModel::create(nominal_robot, nominal_drives);
   if (!nominal) return std::unexpected(nominal.error());
-  RobotConfig robot = cfg.robot;
-  DrivesConfig drives = cfg.drives;
-  const SimTrueGeometry& g = cfg.sim.true_geometry;
+  RobotConfig robot = nominal_robot;
+  DrivesConfig drives = nominal_drives;
+  const SimTrueGeometry& g = sim.true_geometry;
   for (int i = 0; i < kCables; ++i) robot.anchors_mm[i] += g.anchor_offsets_mm[i];
   const auto& d = g.effective_diameter_mm;
   if (d[0] != 0 || d[1] != 0 || d[2] != 0 || d[3] != 0) drives.effective_diameter_mm = d;
@@ -20,7 +21,7 @@ Result<SimRobot> SimRobot::create(const Config& cfg) {
   drives.length_at_zero_steps_mm = l0;
   auto truth = RobotModel::create(robot, drives);
   if (!truth) return fail("sim true geometry: " + truth.error().message);
-  return SimRobot(std::move(*nominal), std::move(*truth), g.cable_stiffness_N_per_mm, cfg.robot.external_force_N);
+  return SimRobot(std::move(*nominal), std::move(*truth), g.cable_stiffness_N_per_mm, nominal_robot.external_force_N);
 }
 
 SimRobotPose SimRobot::pose_for_steps(const MotorSteps& steps, const Eigen::Vector2d& guess_mm) const {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "cdpr/core/config_vision.hpp"
+#include "cdpr/vision/vision_options.hpp"
 #include "refine.hpp"
 
 namespace cdpr::vision::detail {

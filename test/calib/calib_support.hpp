@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
 namespace cdpr::calib::test {

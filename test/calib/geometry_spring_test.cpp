@@ -9,7 +9,7 @@
 
 #include "cdpr/calib/geometry_calibration.hpp"
 #include "cdpr/calib/pose_planner.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/sim/sim_robot.hpp"
 
 namespace cdpr::calib {
@@ -57,7 +57,7 @@ double worst_landing_mm(const SimRobot& sim, const RobotModel& model) {
 TEST(GeometrySpring, HangingSamplesRecoverTheSimulatedTruth) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   ASSERT_EQ(cfg.calibration.cable_model, "spring");
-  const SimRobot sim = *SimRobot::create(cfg);
+  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   for (std::uint32_t seed : {1u, 2u}) {
     const auto samples = sim_samples(sim, cfg, 20, 5, true, seed);
     auto fit = calibrate_geometry(sim.nominal().robot(), sim.nominal().drives(), cfg.calibration, samples);
@@ -77,7 +77,7 @@ TEST(GeometrySpring, HangingSamplesRecoverTheSimulatedTruth) {
 
 TEST(GeometrySpring, TheRigidModelOnTheSameRowsIsMillimetresOff) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  const SimRobot sim = *SimRobot::create(cfg);
+  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   CalibrationConfig rigid = cfg.calibration;
   rigid.cable_model = "rigid";
   rigid.cable_sigma_mm = 0.05;
@@ -90,7 +90,7 @@ TEST(GeometrySpring, TheRigidModelOnTheSameRowsIsMillimetresOff) {
 
 TEST(GeometrySpring, WithoutHangingSamplesTheHingeStallsOrTheLowerCablesAreUnseen) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  const SimRobot sim = *SimRobot::create(cfg);
+  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   // Only the model's own lengths: started millimetres off, the hinge calls taut cables slack and
   // has no gradient to bring them back (measured: lower cables slack everywhere, rank deficient).
   auto plain = calibrate_geometry(sim.nominal().robot(), sim.nominal().drives(), cfg.calibration,
@@ -110,7 +110,7 @@ TEST(GeometrySpring, WithoutHangingSamplesTheHingeStallsOrTheLowerCablesAreUnsee
 
 TEST(GeometrySpring, NeedsTheCamera) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  const SimRobot sim = *SimRobot::create(cfg);
+  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   CalibrationConfig steps_only = cfg.calibration;
   steps_only.mode = "steps_only";
   auto r = calibrate_geometry(sim.nominal().robot(), sim.nominal().drives(), steps_only,

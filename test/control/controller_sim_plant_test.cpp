@@ -12,8 +12,8 @@
 #include "board_double.hpp"
 #include "cdpr/calib/geometry_calibration.hpp"
 #include "cdpr/calib/samples.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/runtime/controller_worker.hpp"
 #include "cdpr/sim/sim_robot.hpp"
 
@@ -61,8 +61,8 @@ struct SimRig {
   Eigen::Vector2d last_pose_mm;
 
   explicit SimRig(Config c, std::uint32_t seed = 11)
-      : cfg(std::move(c)), sim(*SimRobot::create(cfg)), cam(seed), last_pose_mm(sim.nominal().home_mm()) {
-    ctl = std::make_unique<Controller>(cfg, sim.nominal(), board, "", samples_csv());
+      : cfg(std::move(c)), sim(*SimRobot::create(cfg.robot, cfg.drives, cfg.sim)), cam(seed), last_pose_mm(sim.nominal().home_mm()) {
+    ctl = std::make_unique<Controller>(controller_options(cfg), sim.nominal(), board, "", samples_csv());
     for (int k = 0; k < 4; ++k) board_steps_per_mm[static_cast<std::size_t>(k)] = sim.nominal().steps_per_mm(k);
   }
   static std::string samples_csv() { return testing::TempDir() + "/controller_sim_plant_samples.csv"; }

@@ -8,8 +8,8 @@
 #include <random>
 #include <thread>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/runtime/controller_worker.hpp"
 #include "board_double.hpp"
 
@@ -48,7 +48,7 @@ struct Rig {
   explicit Rig(bool geometry_error = true)
       : cfg(make_config()), nominal(*RobotModel::create(cfg.robot, cfg.drives)),
         truth(geometry_error ? make_truth(cfg, nominal) : make_offset_truth(cfg, nominal)) {
-    ctl = std::make_unique<Controller>(cfg, nominal, board, testing::TempDir() + "/controller_cal.yaml",
+    ctl = std::make_unique<Controller>(controller_options(cfg), nominal, board, testing::TempDir() + "/controller_cal.yaml",
                                        testing::TempDir() + "/controller_samples.csv");
   }
   static RobotModel make_offset_truth(const Config& c, const RobotModel& nominal) {

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <random>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/homing.hpp"
 #include "cdpr/control/visual_servo.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/core/units.hpp"
 #include "cdpr/robot/robot_model.hpp"
 

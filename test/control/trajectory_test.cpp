@@ -11,8 +11,8 @@
 #include <functional>
 #include <random>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/trajectory_detail.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/core/units.hpp"
 #include "cdpr/robot/tensions.hpp"
 #include "cdpr/robot/workspace.hpp"

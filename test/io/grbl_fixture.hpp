@@ -11,13 +11,13 @@
 #include <string>
 #include <thread>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/motion_loop.hpp"
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/trajectory.hpp"
-#include "cdpr/core/config.hpp"
-#include "cdpr/runtime/motion_run.hpp"
 #include "cdpr/io/grbl_link.hpp"
 #include "cdpr/robot/robot_model.hpp"
+#include "cdpr/runtime/motion_run.hpp"
 #include "cdpr/sim/grbl_sim.hpp"
 
 namespace cdpr::test {

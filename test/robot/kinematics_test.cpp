@@ -4,7 +4,7 @@
 #include <cmath>
 #include <random>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/core/units.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/robot/workspace.hpp"

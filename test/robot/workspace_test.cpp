@@ -1,7 +1,7 @@
 // Workspace limits and the cable tension distribution.
 #include <gtest/gtest.h>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/robot/tensions.hpp"
 #include "cdpr/robot/workspace.hpp"
 

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/runtime/capture_stage.hpp"
@@ -129,7 +129,7 @@ TEST(PipelineAllocation, TheLockCounterSeesAMutex) {
 
 TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  auto cam = sim::SimCamera::create(cfg);
+  auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   ASSERT_TRUE(cam) << cam.error().message;
   std::vector<std::vector<std::uint8_t>> jpegs(6);
   for (std::size_t i = 0; i < jpegs.size(); ++i) {

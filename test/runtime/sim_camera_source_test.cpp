@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/vision/detector.hpp"
 
@@ -31,7 +31,7 @@ double effector_error_mm(const vision::DetectionResult& r, const Eigen::Vector2d
 
 TEST(SimCameraVision, DetectorMeasuresTheTruePoseWithinATenthOfAMillimetre) {
   const Config cfg = sim_config();
-  auto cam = sim::SimCamera::create(cfg);
+  auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   ASSERT_TRUE(cam) << cam.error().message;
   auto det = detector_for(cfg);
   io::MjpegDecoder decoder;

@@ -12,7 +12,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 
 namespace cdpr::sim {
 namespace {

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/sim/scene_frameset.hpp"
 #include "cdpr/sim/scene_raster.hpp"
 
@@ -229,7 +230,7 @@ TEST(SimCamera, ConfigScenesAreTheFrameSetCategories) {
 TEST(SimCamera, FromConfigUsesTheTrueAnchorsAndTheConfiguredLandmarks) {
   Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   cfg.sim.camera.jpeg_quality = 77;
-  auto cam = SimCamera::create(cfg);
+  auto cam = SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   ASSERT_TRUE(cam) << cam.error().message;
   const SceneSpec& s = (*cam)->spec();
   for (int i = 0; i < 4; ++i) {

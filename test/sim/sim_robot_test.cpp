@@ -2,7 +2,7 @@
 // lengths give the FK pose (sagging by F/k), paying a cable out too far makes it slack.
 #include <gtest/gtest.h>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/sim/sim_robot.hpp"
 
 namespace cdpr {
@@ -15,7 +15,7 @@ const char* kBase = R"(robot:
 
 TEST(SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
   const Config cfg = parse_config(kBase, "t.yaml");
-  auto sim = SimRobot::create(cfg);
+  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   const Eigen::Vector2d target(520.0, 380.0);
   const MotorSteps steps = sim->nominal().steps_for_pose(target);
@@ -31,7 +31,7 @@ TEST(SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
     effective_diameter_mm: [70.2, 68.9, 69.9, 70.4]
     zero_length_error_mm: [0.5, -0.4, 0.3, -0.2]
 )", "t.yaml");
-  auto sim = SimRobot::create(cfg);
+  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   EXPECT_NEAR(sim->truth().robot().anchors_mm[1].x(), 937.0, 1e-12);
   EXPECT_NE(sim->truth().steps_per_mm(0), sim->nominal().steps_per_mm(0));
@@ -57,7 +57,7 @@ TEST(SimRobot, GravitySagsByForceOverStiffness) {
 sim:
   true_geometry: {cable_stiffness_N_per_mm: 100}
 )", "t.yaml");
-  auto sim = SimRobot::create(cfg);
+  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   const Eigen::Vector2d target(470.0, 450.0);
   const SimRobotPose p = sim->pose_for_steps(sim->nominal().steps_for_pose(target));
@@ -69,7 +69,7 @@ sim:
 
 TEST(SimRobot, CablePaidOutTooFarGoesSlack) {
   const Config cfg = parse_config(kBase, "t.yaml");
-  auto sim = SimRobot::create(cfg);
+  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   const Eigen::Vector2d target(470.0, 450.0);
   MotorSteps steps = sim->nominal().steps_for_pose(target);
@@ -83,7 +83,7 @@ TEST(SimRobot, CablePaidOutTooFarGoesSlack) {
 
 TEST(SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  auto sim = SimRobot::create(cfg);
+  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   double max_offset = 0;
   for (int i = 0; i < 4; ++i) {

@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/config_errors.hpp"
+#include "config/config_errors.hpp"
 #include "uvc_test_support.hpp"
 
 namespace cdpr::test {

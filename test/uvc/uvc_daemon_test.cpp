@@ -18,7 +18,7 @@
 
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/path_error.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/io/command_client.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/robot/robot_model.hpp"
@@ -63,9 +63,9 @@ TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
   cfg.capture.source = "v4l2";
   cfg.capture.device = fake_uvc::Config{}.path;
   cfg.capture.reopen_initial_s = 0.2;
-  auto robot = SimRobot::create(cfg);
+  auto robot = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(robot);
-  auto scene = sim::SimCamera::create(cfg);
+  auto scene = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   ASSERT_TRUE(scene) << scene.error().message;
   const Eigen::Vector2d home = robot->truth().home_mm();
   fake_uvc::Config fc;
@@ -146,7 +146,7 @@ struct ClosedLoop {
     GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*model, &cfg.board);
     so.seed = cfg.sim.seed;
     auto b = GrblSim::start(so);
-    auto s = sim::SimCamera::create(cfg);
+    auto s = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
     if (!b || !s) return;
     board = std::move(*b);
     scene = std::move(*s);
@@ -188,7 +188,7 @@ struct ClosedLoop {
   }
 
   Config cfg = closed_loop_config();
-  Result<SimRobot> robot = SimRobot::create(cfg);
+  Result<SimRobot> robot = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   std::unique_ptr<GrblSim> board;
   std::unique_ptr<sim::SimCamera> scene;
   std::unique_ptr<fake_uvc::FakeUvc> cam;

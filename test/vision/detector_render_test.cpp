@@ -7,7 +7,7 @@
 #include <filesystem>
 
 #include "cdpr/calib/camera_file.hpp"
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/sim/scene.hpp"
 #include "cdpr/sim/scene_frameset.hpp"
 #include "cdpr/vision/detector.hpp"

@@ -13,10 +13,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cdpr/core/config.hpp"
 #include "cdpr/calib/camera_file.hpp"
-#include "cdpr/vision/detector.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/io/jpeg_planes.hpp"
+#include "cdpr/vision/detector.hpp"
 #include "synth.hpp"
 
 namespace cdpr::vision {

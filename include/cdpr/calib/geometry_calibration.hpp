@@ -21,10 +21,10 @@
 
 #include <Eigen/Core>
 
+#include "cdpr/calib/calibration_options.hpp"
 #include "cdpr/calib/samples.hpp"
-#include "cdpr/core/config_calibration.hpp"
-#include "cdpr/core/config_robot.hpp"
 #include "cdpr/core/result.hpp"
+#include "cdpr/robot/robot_options.hpp"
 
 namespace cdpr::calib {
 

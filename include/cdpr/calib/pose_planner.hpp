@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-#include "cdpr/core/config_calibration.hpp"
+#include "cdpr/calib/calibration_options.hpp"
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/robot_model.hpp"
 

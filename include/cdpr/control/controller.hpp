@@ -25,13 +25,16 @@
 
 #include <Eigen/Core>
 
+#include "cdpr/calib/calibration_options.hpp"
 #include "cdpr/calib/geometry_calibration.hpp"
+#include "cdpr/control/control_options.hpp"
 #include "cdpr/control/homing.hpp"
 #include "cdpr/control/motion_link.hpp"
 #include "cdpr/control/motion_loop.hpp"
+#include "cdpr/control/motion_options.hpp"
+#include "cdpr/control/servo_options.hpp"
 #include "cdpr/control/trajectory.hpp"
 #include "cdpr/control/visual_servo.hpp"
-#include "cdpr/core/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
 namespace cdpr {
@@ -154,11 +157,19 @@ struct ControllerOutput {
   ControllerRequests requests;  ///< made since the last tick (by submit() too)
 };
 
+/// The config sections the controller reads (config/config.hpp: controller_options(cfg)).
+struct ControllerOptions {
+  MotionConfig motion;
+  ServoConfig servo;
+  ControlConfig control;
+  CalibrationConfig calibration;
+};
+
 class Controller {
  public:
   /// `calibration_out` is where an applied calibration is to be written; empty: keep it in
   /// memory only. `samples_out` likewise for the recorded samples CSV.
-  Controller(const Config& cfg, RobotModel model, MotionLink& link, std::string calibration_out = "",
+  Controller(const ControllerOptions& cfg, RobotModel model, MotionLink& link, std::string calibration_out = "",
              std::string samples_out = "");
   Controller(const Controller&) = delete;
   Controller& operator=(const Controller&) = delete;
@@ -215,7 +226,7 @@ class Controller {
   /// Re-expresses the trajectory's segments on the board's axis grid (same steps), with feeds.
   void to_board_axes(std::vector<CableSegment>& segments) const;
 
-  Config cfg_;
+  ControllerOptions cfg_;
   RobotModel model_;
   std::array<double, kCables> board_steps_per_mm_{};
   MotionLink& link_;

@@ -17,7 +17,7 @@
 
 #include "cdpr/control/motion_link.hpp"
 #include "cdpr/control/trajectory.hpp"
-#include "cdpr/core/config_board.hpp"
+#include "cdpr/control/control_options.hpp"
 
 namespace cdpr {
 

@@ -27,8 +27,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "cdpr/control/motion_options.hpp"
 #include "cdpr/control/path.hpp"
-#include "cdpr/core/config_motion.hpp"
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/robot_model.hpp"
 

@@ -20,7 +20,7 @@
 
 #include <Eigen/Core>
 
-#include "cdpr/core/config_servo.hpp"
+#include "cdpr/control/servo_options.hpp"
 
 namespace cdpr {
 

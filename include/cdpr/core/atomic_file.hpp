@@ -13,4 +13,7 @@ namespace cdpr {
 /// and the error names the path and the step that failed.
 Result<void> write_file_atomically(const std::string& path, const std::string& contents);
 
+/// The directory part of a path ("." if none).
+std::string directory_of(const std::string& path);
+
 }  // namespace cdpr

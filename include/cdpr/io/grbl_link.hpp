@@ -21,8 +21,9 @@
 #include <string_view>
 #include <vector>
 
+#include "cdpr/control/control_options.hpp"
 #include "cdpr/control/motion_link.hpp"
-#include "cdpr/core/config_board.hpp"
+#include "cdpr/io/board_options.hpp"
 #include "cdpr/io/grbl_line_ring.hpp"
 #include "cdpr/io/grbl_protocol.hpp"
 #include "cdpr/io/serial_port.hpp"

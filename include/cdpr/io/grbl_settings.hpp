@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "cdpr/core/config_board.hpp"
+#include "cdpr/io/board_options.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
 namespace cdpr {

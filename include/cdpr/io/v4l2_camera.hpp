@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "cdpr/core/config_daemon.hpp"
+#include "cdpr/io/capture_options.hpp"
 #include "cdpr/io/frame_source.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 

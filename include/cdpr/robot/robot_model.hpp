@@ -12,9 +12,9 @@
 
 #include <Eigen/Core>
 
-#include "cdpr/core/config_robot.hpp"
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/cable_geometry.hpp"
+#include "cdpr/robot/robot_options.hpp"
 
 namespace cdpr {
 

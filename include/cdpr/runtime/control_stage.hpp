@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <string>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
 #include "cdpr/runtime/controller_worker.hpp"
 #include "cdpr/runtime/pipeline.hpp"

@@ -18,7 +18,7 @@
 #include <memory>
 #include <string>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/core/result.hpp"
 
 namespace cdpr::runtime {

@@ -14,7 +14,7 @@
 
 #include <Eigen/Core>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/io/frame_source.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/sim/sim_camera.hpp"

@@ -25,10 +25,12 @@
 
 #include <Eigen/Core>
 
-#include "cdpr/core/config.hpp"
 #include "cdpr/core/result.hpp"
+#include "cdpr/robot/robot_options.hpp"
 #include "cdpr/sim/scene.hpp"
 #include "cdpr/sim/scene_raster.hpp"
+#include "cdpr/sim/sim_options.hpp"
+#include "cdpr/vision/vision_options.hpp"
 
 namespace cdpr::sim {
 
@@ -42,8 +44,10 @@ class SimCamera {
  public:
   /// The scene for a config: camera, placement and optics of sim.camera.scene (category_spec(scene,
   /// 0)), fixed landmarks from vision.fixed_landmarks, effector size and plane offset from vision,
-  /// pulleys at the TRUE anchors (SimRobot::create(cfg)->truth()), JPEG quality from sim.camera.
-  static Result<std::unique_ptr<SimCamera>> create(const Config& cfg);
+  /// pulleys at the TRUE anchors (SimRobot::create(robot, drives, sim)->truth()), JPEG quality from
+  /// sim.camera.
+  static Result<std::unique_ptr<SimCamera>> create(const RobotConfig& robot, const DrivesConfig& drives,
+                                                   const VisionConfig& vision, const SimConfig& sim);
   /// Any scene (tests, benchmarks). Its distractors are dropped.
   static Result<std::unique_ptr<SimCamera>> create(SceneSpec spec, SimCameraOptions options = {});
 

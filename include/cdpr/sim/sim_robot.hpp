@@ -11,8 +11,9 @@
 
 #include <Eigen/Core>
 
-#include "cdpr/core/config.hpp"
 #include "cdpr/robot/robot_model.hpp"
+#include "cdpr/robot/robot_options.hpp"
+#include "cdpr/sim/sim_options.hpp"
 
 namespace cdpr {
 
@@ -31,7 +32,7 @@ struct SimRobotPose {
 class SimRobot {
  public:
   /// The true robot for a nominal config (robot:, drives:, sim.true_geometry).
-  static Result<SimRobot> create(const Config& cfg);
+  static Result<SimRobot> create(const RobotConfig& robot, const DrivesConfig& drives, const SimConfig& sim);
 
   const RobotModel& nominal() const { return nominal_; }
   const RobotModel& truth() const { return truth_; }

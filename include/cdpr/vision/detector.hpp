@@ -20,11 +20,11 @@
 #include <memory>
 #include <optional>
 
-#include "cdpr/core/config_vision.hpp"
 #include "cdpr/core/image.hpp"
 #include "cdpr/core/result.hpp"
 #include "cdpr/vision/camera_intrinsics.hpp"
 #include "cdpr/vision/detection.hpp"
+#include "cdpr/vision/vision_options.hpp"
 
 namespace cdpr::vision {
 

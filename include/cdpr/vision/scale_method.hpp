@@ -8,8 +8,8 @@
 
 #include <vector>
 
-#include "cdpr/core/config_vision.hpp"
 #include "cdpr/vision/detection.hpp"
+#include "cdpr/vision/vision_options.hpp"
 
 namespace cdpr::vision {
 

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <string>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "config_errors.hpp"
 
 namespace cdpr {

@@ -1,5 +1,4 @@
-// The `lcm:` and `capture:` config sections (the daemon's bus and its camera / frame source).
-// Start-up code only.
+// The `capture:` config section (the daemon's camera / frame source). Start-up code only.
 #pragma once
 
 #include <string>
@@ -8,12 +7,6 @@
 namespace cdpr {
 
 class YamlMap;
-
-struct LcmConfig {
-  /// LCM provider URL; ttl=0 keeps multicast on this host. Overridden by --lcm-url, then by
-  /// the LCM_DEFAULT_URL environment variable.
-  std::string url = "udpm://239.255.76.67:7667?ttl=0";
-};
 
 /// A camera control set at open (capture.controls: name: value), by its V4L2 name.
 struct CameraControl {
@@ -51,7 +44,6 @@ struct CaptureConfig {
   std::vector<CameraControl> controls;
 };
 
-void parse_lcm_section(YamlMap& m, LcmConfig& out);
 /// Relative files paths are resolved against `config_dir`.
 void parse_capture_section(YamlMap& m, CaptureConfig& out, const std::string& config_dir);
 

@@ -1,4 +1,4 @@
-#include "cdpr/core/config_motion.hpp"
+#include "cdpr/control/motion_options.hpp"
 
 #include "cdpr/core/yaml_reader.hpp"
 

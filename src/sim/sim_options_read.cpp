@@ -1,4 +1,4 @@
-#include "cdpr/core/config_sim.hpp"
+#include "cdpr/sim/sim_options.hpp"
 
 #include "cdpr/core/yaml_reader.hpp"
 

@@ -1,4 +1,4 @@
-#include "cdpr/core/config_servo.hpp"
+#include "cdpr/control/servo_options.hpp"
 
 #include "cdpr/core/yaml_reader.hpp"
 

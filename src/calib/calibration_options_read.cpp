@@ -1,4 +1,4 @@
-#include "cdpr/core/config_calibration.hpp"
+#include "cdpr/calib/calibration_options.hpp"
 
 #include "cdpr/core/yaml_reader.hpp"
 

@@ -1,4 +1,4 @@
-#include "cdpr/core/config_vision.hpp"
+#include "cdpr/vision/vision_options.hpp"
 
 #include "cdpr/core/yaml_reader.hpp"
 

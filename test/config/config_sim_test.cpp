@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "config_errors.hpp"
 
 namespace cdpr {

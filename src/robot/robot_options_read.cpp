@@ -1,4 +1,4 @@
-#include "cdpr/core/config_robot.hpp"
+#include "cdpr/robot/robot_options.hpp"
 
 #include <cmath>
 

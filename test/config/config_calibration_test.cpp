@@ -1,7 +1,7 @@
 // The `calibration:` section: defaults, values, and every error class naming file, line, key.
 #include <gtest/gtest.h>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 #include "config_errors.hpp"
 
 namespace cdpr {

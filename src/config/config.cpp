@@ -1,12 +1,12 @@
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
+
+#include "cdpr/control/controller.hpp"
+#include "cdpr/core/atomic_file.hpp"
 
 namespace cdpr {
 
-std::string directory_of(const std::string& path) {
-  const auto slash = path.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  if (slash == 0) return "/";
-  return path.substr(0, slash);
+ControllerOptions controller_options(const Config& cfg) {
+  return ControllerOptions{cfg.motion, cfg.servo, cfg.control, cfg.calibration};
 }
 
 namespace {

@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "cdpr/core/config.hpp"
+#include "cdpr/config/config.hpp"
 
 namespace cdpr {
 namespace {

@@ -1,4 +1,4 @@
-#include "cdpr/core/config_board.hpp"
+#include "cdpr/io/board_options.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -36,14 +36,6 @@ void parse_board_section(YamlMap& m, BoardConfig& out) {
   }
   m.read("max_rate_mm_min", out.max_rate_mm_min, Range{1, 1e6});
   m.read("acceleration_mm_s2", out.acceleration_mm_s2, Range{1, 1e6});
-  m.finish();
-}
-
-void parse_control_section(YamlMap& m, ControlConfig& out) {
-  m.read("loop_rate_hz", out.loop_rate_hz, Range{1, 10000});
-  m.read("max_queued_lines", out.max_queued_lines, Range{1, 1024});
-  m.read("max_lines_in_flight", out.max_lines_in_flight, Range{0, 1024});
-  m.read("stream_lead_s", out.stream_lead_s, Range{0, 60});
   m.finish();
 }
 
