@@ -264,9 +264,9 @@ Result<void> Controller::start_cable_move(const MotorSteps& target, double now_s
   seg.axis_mm = board_axis_mm(target);
   seg.lengths_mm = model_.lengths_for_steps(target);
   seg.end_pose_mm = status_.commanded_mm;
-  const std::array<double, 4> from = link_.snapshot().reported_axis_mm;
+  const std::array<double, kCables> from = link_.snapshot().reported_axis_mm;
   double d2 = 0;
-  for (std::size_t k = 0; k < 4; ++k) d2 += (seg.axis_mm[k] - from[k]) * (seg.axis_mm[k] - from[k]);
+  for (std::size_t k = 0; k < kCables; ++k) d2 += (seg.axis_mm[k] - from[k]) * (seg.axis_mm[k] - from[k]);
   // A quarter of the cable speed limit: the platform swings when a cable goes slack or taut.
   const double speed = std::max(1.0, 0.25 * cfg_.motion.max_cable_speed_mm_s);
   seg.duration_s = std::max(0.05, std::sqrt(d2) / speed);
@@ -306,9 +306,9 @@ void Controller::refresh_corrections() {
       s.lengths_mm = model_.lengths_for_steps(s.steps);
       s.axis_mm = board_axis_mm(s.steps);
     }
-    const std::array<double, 4>& prev = i == 0 ? start_axis_mm_ : segments_[i - 1].axis_mm;
+    const std::array<double, kCables>& prev = i == 0 ? start_axis_mm_ : segments_[i - 1].axis_mm;
     double d2 = 0;
-    for (std::size_t k = 0; k < 4; ++k) d2 += (s.axis_mm[k] - prev[k]) * (s.axis_mm[k] - prev[k]);
+    for (std::size_t k = 0; k < kCables; ++k) d2 += (s.axis_mm[k] - prev[k]) * (s.axis_mm[k] - prev[k]);
     if (d2 > 0 && s.duration_s > 0) s.feed_mm_min = std::sqrt(d2) / s.duration_s * 60.0;
     segments_[i] = s;
     applied_correction_[i] = use ? corr : Eigen::Vector2d::Zero();

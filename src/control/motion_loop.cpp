@@ -86,7 +86,7 @@ void MotionLoop::update_track(double now_s) {
       const CableSegment& s = segments_[k];
       const double t0 = s.end_time_s - s.duration_s;
       const double f = s.duration_s > 0 ? std::clamp((t - t0) / s.duration_s, 0.0, 1.0) : 1.0;
-      for (int i = 0; i < 4; ++i) {
+      for (int i = 0; i < kCables; ++i) {
         const auto j = static_cast<std::size_t>(i);
         const double a = k > 0 ? segments_[k - 1].axis_mm[j] : start_axis_mm_[j];
         track_.planned_axis_mm[j] = a + (s.axis_mm[j] - a) * f;
@@ -97,7 +97,7 @@ void MotionLoop::update_track(double now_s) {
       if (state_ == MotionLoopState::streaming || state_ == MotionLoopState::finishing) update_lag(t, k);
     }
     if (snap.position_valid && state_ == MotionLoopState::streaming) {
-      for (int i = 0; i < 4; ++i) {
+      for (int i = 0; i < kCables; ++i) {
         track_.max_lag_mm = std::max(track_.max_lag_mm,
                                      std::abs(track_.planned_axis_mm[static_cast<std::size_t>(i)] -
                                               track_.reported_axis_mm[static_cast<std::size_t>(i)]));
@@ -110,7 +110,7 @@ void MotionLoop::update_lag(double elapsed_s, std::size_t segment) {
   // The planned time whose axis position is closest to the reported one (axis space: motor
   // positions, exact, unlike any camera-side estimate that mixes timing with model error).
   constexpr double kMaxLag_s = 3.0;
-  const std::array<double, 4>& r = track_.reported_axis_mm;
+  const std::array<double, kCables>& r = track_.reported_axis_mm;
   const double report_time_s = elapsed_s - link_.snapshot().reported_age_s;
   double best = INFINITY, tau = -1;
   const std::size_t last = std::min(segment, segments_.size() - 1);
@@ -118,16 +118,16 @@ void MotionLoop::update_lag(double elapsed_s, std::size_t segment) {
     const CableSegment& sg = segments_[j];
     const double t0 = sg.end_time_s - sg.duration_s;
     if (t0 < report_time_s - kMaxLag_s) break;
-    const std::array<double, 4>& a = j > 0 ? segments_[j - 1].axis_mm : start_axis_mm_;
+    const std::array<double, kCables>& a = j > 0 ? segments_[j - 1].axis_mm : start_axis_mm_;
     double len2 = 0, dot = 0;
-    for (std::size_t i = 0; i < 4; ++i) {
+    for (std::size_t i = 0; i < kCables; ++i) {
       len2 += (sg.axis_mm[i] - a[i]) * (sg.axis_mm[i] - a[i]);
       dot += (r[i] - a[i]) * (sg.axis_mm[i] - a[i]);
     }
     if (len2 <= 0) continue;
     const double w = std::clamp(dot / len2, 0.0, 1.0);
     double d2 = 0;
-    for (std::size_t i = 0; i < 4; ++i) {
+    for (std::size_t i = 0; i < kCables; ++i) {
       const double q = a[i] + w * (sg.axis_mm[i] - a[i]);
       d2 += (q - r[i]) * (q - r[i]);
     }

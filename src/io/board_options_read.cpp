@@ -29,9 +29,10 @@ void parse_board_section(YamlMap& m, BoardConfig& out) {
     for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     bool ok = s.size() == 4;
     for (std::size_t i = 0; ok && i < s.size(); ++i) {
-      ok = std::string("XYZABCUVW").find(s[i]) != std::string::npos && s.find(s[i]) == i;
+      ok = grbl_axis_index(s[i]) >= 0 && s.find(s[i]) == i;
     }
-    if (!ok) m.fail("axis_letters", "expected 4 distinct letters of XYZABCUVW, got '" + out.axis_letters + "'");
+    if (!ok) m.fail("axis_letters", "expected 4 distinct letters of " + std::string(kGrblAxisLetters) + ", got '" +
+                                         out.axis_letters + "'");
     out.axis_letters = s;
   }
   m.read("max_rate_mm_min", out.max_rate_mm_min, Range{1, 1e6});

@@ -11,17 +11,12 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cdpr/core/clock.hpp"
 #include "cdpr/io/yuv.hpp"
 
 namespace cdpr::io {
 
 namespace fs = std::filesystem;
-
-std::int64_t monotonic_now_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
 
 namespace {
 
@@ -36,12 +31,6 @@ bool is_jpeg(const std::string& p) {
   return e == ".jpg" || e == ".jpeg";
 }
 bool is_image(const std::string& p) { return is_jpeg(p) || lower_extension(p) == ".png"; }
-
-void sleep_until_ns(std::int64_t t_ns) {
-  timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
-}
 
 }  // namespace
 

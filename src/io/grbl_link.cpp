@@ -7,6 +7,8 @@
 #include <cstring>
 #include <ctime>
 
+#include "cdpr/core/clock.hpp"
+
 namespace cdpr {
 
 namespace {
@@ -24,12 +26,10 @@ constexpr int kStartupAttempts = 3;
 constexpr std::size_t kPendingCapacity = 1024;
 constexpr std::size_t kInFlightCapacity = 512;
 
-const char* kAxisOrder = "XYZABCUVW";  // order of coordinates in a status report
-
 }  // namespace
 
 double GrblLink::now_s() const {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return monotonic_now_s();
 }
 
 GrblLink::GrblLink(SerialPort port, const BoardConfig& board, const ControlConfig& control)
@@ -42,9 +42,9 @@ GrblLink::GrblLink(SerialPort port, const BoardConfig& board, const ControlConfi
   max_in_flight_lines_ = control.max_lines_in_flight > 0
                              ? std::min<std::size_t>(static_cast<std::size_t>(control.max_lines_in_flight), kInFlightCapacity)
                              : kInFlightCapacity;
-  for (int i = 0; i < 4; ++i) {
-    const char* p = std::strchr(kAxisOrder, board.axis_letters[static_cast<std::size_t>(i)]);
-    axis_index_[i] = p ? static_cast<int>(p - kAxisOrder) : i;
+  for (int i = 0; i < kCables; ++i) {
+    const int axis = grbl_axis_index(board.axis_letters[static_cast<std::size_t>(i)]);
+    axis_index_[i] = axis >= 0 ? axis : i;
   }
   last_rx_s_ = now_s();
   next_poll_s_ = last_rx_s_;
@@ -285,9 +285,9 @@ void GrblLink::handle_status(std::string_view line) {
   last_status_s_ = now_s();
   if (status_.has_mpos) {
     bool enough = true;
-    for (int i = 0; i < 4; ++i) enough = enough && axis_index_[i] < status_.axes;
+    for (int i = 0; i < kCables; ++i) enough = enough && axis_index_[i] < status_.axes;
     if (enough) {
-      for (int i = 0; i < 4; ++i) snap_.reported_axis_mm[i] = status_.mpos_mm[axis_index_[i]];
+      for (int i = 0; i < kCables; ++i) snap_.reported_axis_mm[i] = status_.mpos_mm[axis_index_[i]];
       snap_.position_valid = true;
     }
   }
@@ -407,7 +407,7 @@ Result<void> GrblLink::queue_line(std::string_view line) {
   return push_line(line, false);
 }
 
-Result<void> GrblLink::queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) {
+Result<void> GrblLink::queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) {
   if (snap_.fault != LinkFault::none) return fail("grbl link fault: " + snap_.fault_reason);
   if (!port_.is_open()) return fail("grbl link: port is closed");
   if (stop_phase_ != StopPhase::none) return fail("grbl link: stopping");

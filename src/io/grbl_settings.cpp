@@ -7,7 +7,6 @@
 namespace cdpr {
 
 namespace {
-const char* kAxisOrder = "XYZABCUVW";
 
 std::string setting_name(int n) {
   if (n == 376) return "rotary axes mask";
@@ -25,7 +24,8 @@ std::string setting_name(int n) {
   }
   // Built with append (not operator+): GCC 12 warns falsely (-Wrestrict) on the concatenation.
   std::string name;
-  name.push_back(axis < 9 ? kAxisOrder[axis] : '?');
+  const auto letter = static_cast<std::size_t>(axis);
+  name.push_back(letter < kGrblAxisLetters.size() ? kGrblAxisLetters[letter] : '?');
   name.append(what);
   return name;
 }
@@ -33,9 +33,9 @@ std::string setting_name(int n) {
 
 std::map<int, double> expected_grbl_settings(const RobotModel& model, const BoardConfig& board, bool grblhal) {
   std::map<int, double> out;
-  for (int i = 0; i < 4; ++i) {
-    const char* p = std::strchr(kAxisOrder, board.axis_letters[static_cast<std::size_t>(i)]);
-    const int axis = p ? static_cast<int>(p - kAxisOrder) : i;
+  for (int i = 0; i < kCables; ++i) {
+    const int found = grbl_axis_index(board.axis_letters[static_cast<std::size_t>(i)]);
+    const int axis = found >= 0 ? found : i;
     out[100 + axis] = model.steps_per_mm(i);
     out[110 + axis] = board.max_rate_mm_min[static_cast<std::size_t>(i)];
     out[120 + axis] = board.acceleration_mm_s2[static_cast<std::size_t>(i)];

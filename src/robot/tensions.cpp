@@ -14,7 +14,7 @@ TensionResult distribute_tensions(const RobotModel& model, const Eigen::Vector2d
   const double tmin = model.robot().tension_min_N;
   const double tmax = model.robot().tension_max_N;
   // Structure matrix: columns are the cable directions acting on the platform (= -gradient).
-  Eigen::Matrix<double, 2, 4> a = -model.jacobian(pose_mm).transpose();
+  Eigen::Matrix<double, 2, kCables> a = -model.jacobian(pose_mm).transpose();
   if (!a.allFinite() || !pose_mm.allFinite() || !force_N.allFinite()) {
     out.reason = "invalid pose or force";
     return out;
@@ -38,7 +38,7 @@ TensionResult distribute_tensions(const RobotModel& model, const Eigen::Vector2d
   // c_k . lambda <= b_k.
   Eigen::Matrix<double, 8, 2> c;
   Eigen::Matrix<double, 8, 1> b;
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < kCables; ++i) {
     c.row(i) = n.row(i);
     b[i] = tmax - tp[i];
     c.row(i + 4) = -n.row(i);

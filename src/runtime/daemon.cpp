@@ -28,8 +28,6 @@ std::int64_t new_instance_id() {
   return static_cast<std::int64_t>(v >> 1) | 1;
 }
 
-constexpr const char* kAxisOrder = "XYZABCUVW";
-
 Result<std::unique_ptr<io::FrameSource>> open_source(Daemon::Impl& d) {
   const CaptureConfig& c = d.cfg.capture;
   if (c.source == "files") {
@@ -66,10 +64,9 @@ Result<std::unique_ptr<io::FrameSource>> open_source(Daemon::Impl& d) {
 Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
   const SimSteps board = d.sim_board->position_steps();
   MotorSteps steps{};
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < kCables; ++i) {
     const char letter = d.cfg.board.axis_letters[static_cast<std::size_t>(i)];
-    const auto axis = std::string_view(kAxisOrder).find(letter);
-    steps[static_cast<std::size_t>(i)] = board[axis];
+    steps[static_cast<std::size_t>(i)] = board[static_cast<std::size_t>(grbl_axis_index(letter))];
   }
   // The camera thread is the only caller: the previous pose is the best first guess.
   static thread_local Eigen::Vector2d guess = d.sim_robot->truth().home_mm();
@@ -101,9 +98,9 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
   auto model = RobotModel::create(cfg.robot, cfg.drives);
   if (!model) return fail("robot model: " + model.error().message);
   d->model = *model;
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < kCables; ++i) {
     const char letter = cfg.board.axis_letters[static_cast<std::size_t>(i)];
-    if (std::string_view(kAxisOrder).find(letter) == std::string_view::npos) {
+    if (grbl_axis_index(letter) < 0) {
       return fail(std::string("board.axis_letters: unknown axis '") + letter + "'");
     }
   }

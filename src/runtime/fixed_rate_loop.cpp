@@ -5,6 +5,7 @@
 #include <cmath>
 #include <ctime>
 
+#include "cdpr/core/clock.hpp"
 #include "cdpr/io/frame_source.hpp"
 
 namespace cdpr::runtime {
@@ -31,11 +32,7 @@ std::uint64_t FixedRateLoop::wait_next() {
   if (next_ns_ < 0) {
     next_ns_ = io::monotonic_now_ns();
   } else {
-    timespec ts{};
-    ts.tv_sec = static_cast<time_t>(next_ns_ / 1'000'000'000);
-    ts.tv_nsec = static_cast<long>(next_ns_ % 1'000'000'000);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    sleep_until_ns(next_ns_);
   }
   woke_ns_ = io::monotonic_now_ns();
   const std::int64_t late = std::max<std::int64_t>(0, woke_ns_ - next_ns_);

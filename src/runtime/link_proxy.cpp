@@ -12,7 +12,7 @@ LinkProxy::LinkProxy(LinkChannel& channel, double clear_timeout_s)
   refresh_view();
 }
 
-bool LinkProxy::push(LinkRequest::Kind kind, const std::array<double, 4>& axis_mm, double feed_mm_min) {
+bool LinkProxy::push(LinkRequest::Kind kind, const std::array<double, kCables>& axis_mm, double feed_mm_min) {
   LinkRequest r;
   r.kind = kind;
   r.sequence = pushed_ + 1;
@@ -49,7 +49,7 @@ void LinkProxy::poll() {
   refresh_view();
 }
 
-Result<void> LinkProxy::queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) {
+Result<void> LinkProxy::queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) {
   if (view_.fault != LinkFault::none) return fail("link fault: " + view_.fault_reason);
   if (view_.stop_in_progress) return fail("link: stop in progress");
   if (queue_space() == 0 || !push(LinkRequest::Kind::move, axis_mm, feed_mm_min)) return fail("link: queue full");

@@ -7,17 +7,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include "cdpr/core/clock.hpp"
+
 namespace cdpr::runtime {
-
-namespace {
-
-void sleep_until_ns(std::int64_t t_ns) {
-  timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
-}
-
-}  // namespace
 
 SimCameraSource::SimCameraSource(std::unique_ptr<sim::SimCamera> camera, PoseFn pose, SimCameraSourceOptions options)
     : camera_(std::move(camera)), pose_(std::move(pose)), options_(std::move(options)) {

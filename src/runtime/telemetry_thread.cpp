@@ -123,8 +123,8 @@ cdpr::calibration_t to_message(const CalibrationSample& c) {
   m.anchor_sigma_mm.assign(4, std::vector<double>(2, 0.0));
   m.effective_diameter_mm.resize(4);
   m.effective_diameter_sigma_mm.assign(4, 0.0);
-  m.length_at_zero_steps_mm.resize(4);
-  for (std::size_t i = 0; i < 4; ++i) {
+  m.length_at_zero_steps_mm.resize(kCables);
+  for (std::size_t i = 0; i < kCables; ++i) {
     m.anchors[i] = {c.robot.anchors_mm[i].x(), c.robot.anchors_mm[i].y()};
     m.effective_diameter_mm[i] = c.drives.effective_diameter_mm ? (*c.drives.effective_diameter_mm)[i] : 0.0;
     m.length_at_zero_steps_mm[i] = c.length_at_zero_steps_mm[i];

@@ -16,9 +16,9 @@
 #include <functional>
 #include <thread>
 
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/path_error.hpp"
-#include "cdpr/config/config.hpp"
 #include "cdpr/io/command_client.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/robot/robot_model.hpp"
@@ -159,7 +159,7 @@ struct ClosedLoop {
       const SimSteps axes = board->position_steps();
       MotorSteps steps{};
       for (std::size_t i = 0; i < steps.size(); ++i) {
-        steps[i] = axes[std::string_view("XYZABCUVW").find(cfg.board.axis_letters[i])];
+        steps[i] = axes[kGrblAxisLetters.find(cfg.board.axis_letters[i])];
       }
       guess = robot->pose_for_steps(steps, guess).pose_mm;
       if (req.fourcc != V4L2_PIX_FMT_MJPEG || !scene->render_jpeg(guess, jpeg)) return 0;

@@ -244,7 +244,7 @@ class Controller {
   std::vector<Eigen::Vector2d> applied_correction_;
   bool servo_during_move_ = false;
   double move_start_s_ = 0;
-  std::array<double, 4> start_axis_mm_{};
+  std::array<double, kCables> start_axis_mm_{};
 
   // Measuring after a move.
   double settle_until_s_ = 0;

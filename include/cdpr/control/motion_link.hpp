@@ -13,6 +13,7 @@
 #include <string>
 
 #include "cdpr/core/result.hpp"
+#include "cdpr/robot/cable_count.hpp"
 
 namespace cdpr {
 
@@ -66,10 +67,10 @@ struct LinkSnapshot {
   bool stop_in_progress = false;
   /// Last reported machine position of the four cable axes, mm; valid once a status arrived.
   bool position_valid = false;
-  std::array<double, 4> reported_axis_mm{};
+  std::array<double, kCables> reported_axis_mm{};
   double reported_age_s = 0;  ///< how old the last status report is
   /// Target of the last move queued (what the board is heading to), mm.
-  std::array<double, 4> commanded_axis_mm{};
+  std::array<double, kCables> commanded_axis_mm{};
   std::size_t lines_pending = 0;    ///< queued on the host, not yet sent
   std::size_t lines_in_flight = 0;  ///< sent, not yet acknowledged
   LinkStats stats;
@@ -82,7 +83,7 @@ class MotionLink {
   /// buffer allows, polls the status, checks timeouts. Call it at a steady rate (>= 100 Hz).
   virtual void poll() = 0;
   /// Queues an absolute move of the four axes (G90 G1). Fails when faulted, stopping or full.
-  virtual Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) = 0;
+  virtual Result<void> queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) = 0;
   /// Queues a marker acknowledged only once all motion before it has ended (grbl: G4 P0).
   virtual Result<void> queue_wait_idle() = 0;
   /// How many more lines queue_move() takes now.

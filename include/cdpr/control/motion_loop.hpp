@@ -15,9 +15,9 @@
 #include <span>
 #include <string>
 
+#include "cdpr/control/control_options.hpp"
 #include "cdpr/control/motion_link.hpp"
 #include "cdpr/control/trajectory.hpp"
-#include "cdpr/control/control_options.hpp"
 
 namespace cdpr {
 
@@ -28,9 +28,9 @@ struct MotionTrack {
   std::size_t segments_total = 0;
   std::size_t segments_queued = 0;
   double elapsed_s = 0;                       ///< since start()
-  std::array<double, 4> planned_axis_mm{};    ///< where the plan says the axes are now
-  std::array<double, 4> commanded_axis_mm{};  ///< last target queued
-  std::array<double, 4> reported_axis_mm{};   ///< last position the board reported
+  std::array<double, kCables> planned_axis_mm{};    ///< where the plan says the axes are now
+  std::array<double, kCables> commanded_axis_mm{};  ///< last target queued
+  std::array<double, kCables> reported_axis_mm{};   ///< last position the board reported
   bool reported_valid = false;
   double max_lag_mm = 0;  ///< largest |planned - reported| seen on any axis (includes status latency)
   /// How far the board runs behind the plan, s: from each status report, the planned time at
@@ -69,7 +69,7 @@ class MotionLoop {
   MotionLoopState state_ = MotionLoopState::idle;
   MotionTrack track_;
   std::string error_;
-  std::array<double, 4> start_axis_mm_{};  ///< reported position at start()
+  std::array<double, kCables> start_axis_mm_{};  ///< reported position at start()
   double start_s_ = -1;
   std::uint64_t status_at_drain_ = 0;
   std::uint64_t lag_status_seen_ = 0;  // status report count at the last lag update

@@ -4,10 +4,23 @@
 
 #include <array>
 #include <string>
+#include <string_view>
+
+#include "cdpr/robot/cable_count.hpp"
 
 namespace cdpr {
 
 class YamlMap;
+
+/// grbl's axis letters in the order of a status report's coordinates and of the settings
+/// ($100 is X's steps/mm, $101 Y's, ...): a board axis index is a position in this string.
+inline constexpr std::string_view kGrblAxisLetters = "XYZABCUVW";
+
+/// The board axis index (0 = X) of `letter`, or -1 when grbl has no such axis.
+constexpr int grbl_axis_index(char letter) {
+  const auto i = kGrblAxisLetters.find(letter);
+  return i == std::string_view::npos ? -1 : static_cast<int>(i);
+}
 
 struct BoardConfig {
   std::string port = "sim";  ///< serial device (a pty path works too); "sim" = the daemon's simulated board
@@ -21,8 +34,8 @@ struct BoardConfig {
   bool unlock_on_startup = false;  ///< send `$X` when the board starts in alarm
   std::string axis_letters = "XYZA";  ///< the board axis of each cable, in cable order
   /// Expected $110-$113 (max rate, mm/min) and $120-$123 (acceleration, mm/s^2) per axis.
-  std::array<double, 4> max_rate_mm_min{9000, 9000, 9000, 9000};
-  std::array<double, 4> acceleration_mm_s2{500, 500, 500, 500};
+  std::array<double, kCables> max_rate_mm_min{9000, 9000, 9000, 9000};
+  std::array<double, kCables> acceleration_mm_s2{500, 500, 500, 500};
 };
 
 

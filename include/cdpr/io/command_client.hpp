@@ -26,6 +26,7 @@
 #include <cdpr/health_t.hpp>
 #include <cdpr/state_t.hpp>
 
+#include "cdpr/core/clock.hpp"
 #include "cdpr/core/result.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/io/lcm_channels.hpp"
@@ -38,8 +39,6 @@ std::int64_t new_command_id();
 
 /// Seconds on a monotonic clock.
 using Clock = std::function<double()>;
-/// CLOCK_MONOTONIC (std::chrono::steady_clock) in seconds.
-double steady_now_s();
 
 struct CommandRequest {
   std::string name;          ///< home, goto, line, circle, square, path, stop, estop, clear, calibrate
@@ -124,7 +123,7 @@ class CommandClient {
  public:
   /// Subscribes to the ack, state, landmarks and health channels on `bus` (before anything is
   /// sent, so no reply can be missed). `bus` must outlive the client.
-  static Result<std::unique_ptr<CommandClient>> create(Bus& bus, Clock clock = steady_now_s);
+  static Result<std::unique_ptr<CommandClient>> create(Bus& bus, Clock clock = monotonic_now_s);
   ~CommandClient();
   CommandClient(const CommandClient&) = delete;
   CommandClient& operator=(const CommandClient&) = delete;

@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 
+#include "cdpr/core/clock.hpp"
 #include "cdpr/core/result.hpp"
 #include "cdpr/io/frame_pool.hpp"
 
@@ -65,7 +66,7 @@ class FrameSource {
   virtual SourceStatus status() const { return {}; }
 };
 
-/// CLOCK_MONOTONIC now, ns.
-std::int64_t monotonic_now_ns();
+/// The capture clock (core/clock.hpp), here too for the sources and their users.
+using cdpr::monotonic_now_ns;
 
 }  // namespace cdpr::io

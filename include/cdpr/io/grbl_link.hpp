@@ -71,7 +71,7 @@ class GrblLink final : public MotionLink {
 
   // MotionLink
   void poll() override;
-  Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) override;
+  Result<void> queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) override;
   Result<void> queue_wait_idle() override;
   /// Queues a raw G-code line (without '\n'), counted and matched like any other.
   Result<void> queue_line(std::string_view line);
@@ -114,7 +114,7 @@ class GrblLink final : public MotionLink {
   LinkSnapshot snap_;
   GrblLineRing pending_;
   GrblLineRing in_flight_;
-  std::array<int, 4> axis_index_{0, 1, 2, 3};  ///< index of each cable axis in a status report
+  std::array<int, kCables> axis_index_{0, 1, 2, 3};  ///< index of each cable axis in a status report
   std::size_t max_pending_ = 16;
   std::size_t max_in_flight_lines_ = 0;
   std::uint64_t next_seq_ = 1;

@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "cdpr/core/result.hpp"
+#include "cdpr/robot/cable_count.hpp"
 
 namespace cdpr {
 
@@ -95,6 +96,6 @@ std::string grbl_alarm_text(int code);
 /// Formats `G1X..Y..Z..A..F..` (4 decimals: the firmware rounds back to the same step) into
 /// `out` with the trailing '\n'; returns the length, 0 if it does not fit.
 std::size_t format_g1(char* out, std::size_t cap, std::string_view axis_letters,
-                      const std::array<double, 4>& axis_mm, double feed_mm_min);
+                      const std::array<double, kCables>& axis_mm, double feed_mm_min);
 
 }  // namespace cdpr

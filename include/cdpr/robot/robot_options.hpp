@@ -6,11 +6,12 @@
 
 #include <Eigen/Core>
 
+#include "cdpr/robot/cable_count.hpp"
+
 namespace cdpr {
 
 class YamlMap;
 
-inline constexpr int kCables = 4;
 
 /// `robot:` world frame of DESIGN.md, millimetres, +y down (gravity along +y by default).
 struct RobotConfig {

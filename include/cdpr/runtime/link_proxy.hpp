@@ -25,7 +25,7 @@ struct LinkRequest {
   enum class Kind : std::uint8_t { move, wait_idle, feed_hold, resume, stop, emergency_stop, clear_fault };
   Kind kind = Kind::move;
   std::uint64_t sequence = 0;  ///< 1, 2, ... in the order the proxy made them
-  std::array<double, 4> axis_mm{};
+  std::array<double, kCables> axis_mm{};
   double feed_mm_min = 0;
 };
 
@@ -59,7 +59,7 @@ class LinkProxy final : public MotionLink {
   LinkProxy(LinkChannel& channel, double clear_timeout_s);
 
   void poll() override;
-  Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) override;
+  Result<void> queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) override;
   Result<void> queue_wait_idle() override;
   std::size_t queue_space() const override;
   bool drained() const override;
@@ -71,7 +71,7 @@ class LinkProxy final : public MotionLink {
   const LinkSnapshot& snapshot() const override { return view_; }
 
  private:
-  bool push(LinkRequest::Kind kind, const std::array<double, 4>& axis_mm = {}, double feed_mm_min = 0);
+  bool push(LinkRequest::Kind kind, const std::array<double, kCables>& axis_mm = {}, double feed_mm_min = 0);
   void refresh_view();
 
   LinkChannel& channel_;

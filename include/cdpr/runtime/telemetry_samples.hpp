@@ -37,9 +37,9 @@ struct StateSample {
   Eigen::Vector2d measured_sigma_mm = Eigen::Vector2d::Zero();
   double measurement_age_s = 0;
   Eigen::Vector2d correction_mm = Eigen::Vector2d::Zero();
-  std::array<double, 4> cable_length_mm{};
-  std::array<std::int64_t, 4> target_steps{};
-  std::array<std::int64_t, 4> reported_steps{};
+  std::array<double, kCables> cable_length_mm{};
+  std::array<std::int64_t, kCables> target_steps{};
+  std::array<std::int64_t, kCables> reported_steps{};
   bool reported_valid = false;
   double loop_time_s = 0;
 };
@@ -84,7 +84,7 @@ struct CalibrationSample {
   std::string reason;
   RobotConfig robot;
   DrivesConfig drives;
-  std::array<double, 4> length_at_zero_steps_mm{};
+  std::array<double, kCables> length_at_zero_steps_mm{};
   std::optional<calib::GeometrySigma> sigma;
   double residual_rms_mm = 0;
   int samples_used = 0;

@@ -10,6 +10,8 @@
 
 #include <Eigen/Core>
 
+#include "cdpr/robot/cable_count.hpp"
+
 namespace cdpr {
 
 class YamlMap;
@@ -27,12 +29,12 @@ struct SimBoardConfig {
 
 struct SimTrueGeometry {
   /// Added to robot.anchors_mm, mm.
-  std::array<Eigen::Vector2d, 4> anchor_offsets_mm{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+  std::array<Eigen::Vector2d, kCables> anchor_offsets_mm{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
                                                    Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   /// True winding diameters, mm; all 0 = the nominal ones.
-  std::array<double, 4> effective_diameter_mm{0, 0, 0, 0};
+  std::array<double, kCables> effective_diameter_mm{0, 0, 0, 0};
   /// Added to the nominal cable lengths at motor position 0, mm.
-  std::array<double, 4> zero_length_error_mm{0, 0, 0, 0};
+  std::array<double, kCables> zero_length_error_mm{0, 0, 0, 0};
   /// Cable stiffness for the slack/stretch model, N/mm.
   double cable_stiffness_N_per_mm = 500.0;
 };
