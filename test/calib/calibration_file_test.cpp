@@ -13,20 +13,12 @@
 #include "cdpr/calib/synthetic_samples.hpp"
 #include "cdpr/core/atomic_file.hpp"
 #include "calib_support.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr::calib {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "cdpr_calib_file_XXXXXX").string();
-    path = ::mkdtemp(t.data());
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 std::string slurp(const fs::path& p) {
   std::ifstream f(p);
@@ -49,15 +41,15 @@ TEST(CalibrationFile, LoadConfigAppliesTheEstimatedGeometry) {
   auto text = format_calibration_yaml(*r);
   ASSERT_TRUE(text.has_value()) << text.error().message;
 
-  TempDir dir;
-  ASSERT_TRUE(write_file_atomically((dir.path / "cal.yaml").string(), *text).has_value());
+  const cdpr::test::TempDir dir("cdpr_calib_file_");
+  ASSERT_TRUE(write_file_atomically((dir.path() / "cal.yaml").string(), *text).has_value());
   std::string main = slurp(CDPR_SOURCE_DIR "/config/default.yaml");
   const std::string key = "calibration_file: \"\"";
   ASSERT_NE(main.find(key), std::string::npos);
   main.replace(main.find(key), key.size(), "calibration_file: cal.yaml");
-  std::ofstream(dir.path / "main.yaml") << main;
+  std::ofstream(dir.path() / "main.yaml") << main;
 
-  const Config loaded = load_config((dir.path / "main.yaml").string());
+  const Config loaded = load_config((dir.path() / "main.yaml").string());
   for (int i = 0; i < kCables; ++i) {
     EXPECT_EQ(loaded.robot.anchors_mm[i], r->robot.anchors_mm[i]);  // shortest round-trip numbers
     EXPECT_EQ((*loaded.drives.effective_diameter_mm)[i], (*r->drives.effective_diameter_mm)[i]);
@@ -85,18 +77,18 @@ TEST(CalibrationFile, NoSigmaNoFile) {
 }
 
 TEST(CalibrationFile, AtomicWriteReplacesOrLeavesTheOldFile) {
-  TempDir dir;
-  const std::string p = (dir.path / "out.yaml").string();
+  const cdpr::test::TempDir dir("cdpr_calib_file_");
+  const std::string p = (dir.path() / "out.yaml").string();
   ASSERT_TRUE(write_file_atomically(p, "first\n").has_value());
   ASSERT_TRUE(write_file_atomically(p, "second\n").has_value());
   EXPECT_EQ(slurp(p), "second\n");
   // A folder that does not exist: an error, and nothing else is touched.
-  auto bad = write_file_atomically((dir.path / "missing" / "out.yaml").string(), "x");
+  auto bad = write_file_atomically((dir.path() / "missing" / "out.yaml").string(), "x");
   ASSERT_FALSE(bad.has_value());
   EXPECT_NE(bad.error().message.find("cannot create a temporary file"), std::string::npos);
   EXPECT_EQ(slurp(p), "second\n");
   int files = 0;
-  for (const auto& e : fs::directory_iterator(dir.path)) files += e.is_regular_file() ? 1 : 0;
+  for (const auto& e : fs::directory_iterator(dir.path())) files += e.is_regular_file() ? 1 : 0;
   EXPECT_EQ(files, 1);  // no temporary left behind
 }
 

@@ -14,6 +14,7 @@
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/camera_calibration.hpp"
 #include "cdpr/core/atomic_file.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr::calib {
 namespace {
@@ -21,11 +22,10 @@ namespace {
 namespace fs = std::filesystem;
 
 struct Photos {
-  fs::path dir;
+  const cdpr::test::TempDir tmp{"cdpr_camera_"};
+  const fs::path dir = tmp.path();
   std::vector<std::string> files;
   Photos() {
-    std::string t = (fs::temp_directory_path() / "cdpr_camera_XXXXXX").string();
-    dir = ::mkdtemp(t.data());
     const fs::path src = "/usr/share/doc/opencv-doc/examples/data";
     for (int i = 1; i <= 14; ++i) {
       const std::string name = (i < 10 ? "left0" : "left") + std::to_string(i) + ".jpg";
@@ -41,7 +41,6 @@ struct Photos {
       files.push_back(out.string());
     }
   }
-  ~Photos() { fs::remove_all(dir); }
 };
 
 TEST(CameraCalibration, OpenCvSampleChessboardBelowHalfAPixel) {

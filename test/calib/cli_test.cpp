@@ -13,6 +13,7 @@
 #include "cdpr/calib/pose_planner.hpp"
 #include "cdpr/calib/synthetic_samples.hpp"
 #include "calib_support.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr::calib {
 namespace {
@@ -28,13 +29,9 @@ struct CliRun {
 
 class CalibrateCli : public ::testing::Test {
  protected:
-  fs::path dir;
-  void SetUp() override {
-    ASSERT_TRUE(fs::exists(kCdpr)) << "build the cdpr target first: " << kCdpr;
-    std::string t = (fs::temp_directory_path() / "cdpr_cli_XXXXXX").string();
-    dir = ::mkdtemp(t.data());
-  }
-  void TearDown() override { fs::remove_all(dir); }
+  const cdpr::test::TempDir tmp{"cdpr_cli_"};
+  const fs::path dir = tmp.path();
+  void SetUp() override { ASSERT_TRUE(fs::exists(kCdpr)) << "build the cdpr target first: " << kCdpr; }
 
   static std::string slurp(const fs::path& p) {
     std::ifstream f(p);

@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "cdpr/core/units.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr {
 namespace {
@@ -52,8 +53,8 @@ TEST(PathCsv, HeaderAndEmptyFiles) {
 }
 
 TEST(PathCsv, Files) {
-  const auto dir = std::filesystem::temp_directory_path() / ("cdpr_path_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const cdpr::test::TempDir tmp("cdpr_path_test_");
+  const std::filesystem::path& dir = tmp.path();
   const std::string good = (dir / "good.csv").string();
   std::ofstream(good) << "x_mm,y_mm\n100,100\n200,150\n";
   auto r = read_polyline_csv(good);
@@ -65,7 +66,6 @@ TEST(PathCsv, Files) {
   EXPECT_NE(read_polyline_csv((dir / "missing.csv").string()).error().message.find("missing.csv: cannot open"),
             std::string::npos);
   EXPECT_EQ(read_polyline_csv(dir.string()).error().message, dir.string() + ": is a directory, expected a CSV file");
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Path, LineGeometry) {

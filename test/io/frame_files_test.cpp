@@ -8,6 +8,7 @@
 
 #include "cdpr/io/yuv.hpp"
 #include "io/frame_test_support.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr::io {
 namespace {
@@ -17,8 +18,7 @@ namespace fs = std::filesystem;
 class FrameFilesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/cdpr-frames-XXXXXX";
-    dir_ = ::mkdtemp(tmpl);
+    dir_ = tmp_.path();
     for (int i = 0; i < 3; ++i) {
       scenes_.push_back(test::synthetic_scene(96, 64, i));
       std::string name = "f";  // appended, not operator+: GCC 12's false -Wrestrict (PR105329)
@@ -29,7 +29,7 @@ class FrameFilesTest : public ::testing::Test {
     test::write_bytes(dir_ / "f3.png", test::encode_png(scenes_.back()));
     test::write_bytes(dir_ / "notes.txt", {'x'});
   }
-  void TearDown() override { fs::remove_all(dir_); }
+  const cdpr::test::TempDir tmp_{"cdpr-frames-"};
   fs::path dir_;
   std::vector<test::Bgr> scenes_;
 };
@@ -115,12 +115,11 @@ TEST(FrameFiles, OpenErrors) {
   auto missing = FrameFiles::open("/nonexistent/frames", {});
   ASSERT_FALSE(missing);
   EXPECT_EQ(missing.error().message, "/nonexistent/frames: no such file or directory");
-  char tmpl[] = "/tmp/cdpr-empty-XXXXXX";
-  const std::string empty = ::mkdtemp(tmpl);
+  const cdpr::test::TempDir tmp("cdpr-empty-");
+  const std::string empty = tmp.path().string();
   auto e = FrameFiles::open(empty, {});
   ASSERT_FALSE(e);
   EXPECT_NE(e.error().message.find("no .jpg, .jpeg or .png files"), std::string::npos);
-  fs::remove_all(empty);
   EXPECT_FALSE(FrameFiles::open(std::vector<std::string>{"a.bmp"}, {}));
   EXPECT_FALSE(FrameFiles::open(std::vector<std::string>{}, {}));
   EXPECT_FALSE(FrameFiles::open(std::vector<std::string>{"a.jpg"}, {.rate_hz = -1, .loop = false}));

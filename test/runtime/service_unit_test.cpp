@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "support/temp_dir.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -46,15 +48,11 @@ class ServiceUnit : public ::testing::Test {
  protected:
   void SetUp() override {
     if (::system("command -v systemd-analyze >/dev/null 2>&1") != 0) GTEST_SKIP() << "no systemd-analyze";
-    char tmpl[] = "/tmp/cdpr-unit-XXXXXX";
-    dir_ = ::mkdtemp(tmpl);
+    dir_ = tmp_.path();
     standin_ = dir_ / "cdpr-servod";
     std::ofstream(standin_) << "#!/bin/sh\nexit 0\n";
     fs::permissions(standin_, fs::perms::owner_all);
     unit_text_ = read_file(CDPR_SOURCE_DIR "/config/cdpr-servod.service");
-  }
-  void TearDown() override {
-    if (!dir_.empty()) fs::remove_all(dir_);
   }
   fs::path write_unit(const std::string& text) {
     const fs::path p = dir_ / "cdpr-servod.service";
@@ -62,6 +60,7 @@ class ServiceUnit : public ::testing::Test {
     return p;
   }
 
+  const cdpr::test::TempDir tmp_{"cdpr-unit-"};
   fs::path dir_, standin_;
   std::string unit_text_;
 };

@@ -1,6 +1,7 @@
 // A stand-in for systemd's notify socket: a unix datagram socket bound in a temp dir, with
 // NOTIFY_SOCKET pointing at it; the test reads the datagrams the notifier sends.
 #include "cdpr/runtime/systemd_notify.hpp"
+#include "support/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <poll.h>
@@ -18,9 +19,7 @@ namespace {
 class FakeNotifySocket {
  public:
   FakeNotifySocket() {
-    char tmpl[] = "/tmp/cdpr-notify-XXXXXX";
-    dir_ = ::mkdtemp(tmpl);
-    path_ = dir_ + "/notify";
+    path_ = (dir_ / "notify").string();
     fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
@@ -31,7 +30,6 @@ class FakeNotifySocket {
   ~FakeNotifySocket() {
     ::unsetenv("NOTIFY_SOCKET");
     ::close(fd_);
-    std::filesystem::remove_all(dir_);
   }
   /// The next datagram, or "" if none arrives within a second (a bound, not a timing check).
   std::string next() {
@@ -43,7 +41,8 @@ class FakeNotifySocket {
   }
 
  private:
-  std::string dir_, path_;
+  const cdpr::test::TempDir dir_{"cdpr-notify-"};
+  std::string path_;
   int fd_ = -1;
 };
 
