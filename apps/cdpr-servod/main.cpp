@@ -15,6 +15,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cdpr/config/config.hpp"
+#include "cdpr/core/clock.hpp"
 #include "cdpr/core/yaml_reader.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/runtime/daemon.hpp"
@@ -22,8 +23,32 @@
 
 namespace {
 
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+// Until SIGTERM or SIGINT: the watchdog fed while the control loop's heartbeat moves, STATUS
+// once a second.
+void serve(cdpr::runtime::Daemon& daemon, const cdpr::runtime::SystemdNotifier& notifier, const sigset_t& signals) {
+  // Feed period: half of WatchdogSec (0: no watchdog, then only STATUS once a second).
+  const double feed_s = notifier.watchdog_feed_period_s();
+  std::uint64_t last_beat = daemon.control_heartbeat();
+  double next_feed = cdpr::monotonic_now_s();
+  double next_status = cdpr::monotonic_now_s();
+  for (;;) {
+    timespec wait{0, 50'000'000};
+    const int sig = sigtimedwait(&signals, nullptr, &wait);
+    if (sig == SIGTERM || sig == SIGINT) break;
+    const double t = cdpr::monotonic_now_s();
+    if (feed_s > 0 && t >= next_feed) {
+      next_feed = t + feed_s;
+      // Fed only while the control loop ticks: a stalled loop lets the watchdog expire, and
+      // systemd restarts the daemon.
+      const std::uint64_t beat = daemon.control_heartbeat();
+      if (beat != last_beat) (void)notifier.watchdog();
+      last_beat = beat;
+    }
+    if (t >= next_status) {
+      next_status = t + 1.0;
+      (void)notifier.status(daemon.status_line());
+    }
+  }
 }
 
 }  // namespace
@@ -88,29 +113,7 @@ int main(int argc, char** argv) {
   std::cerr << std::endl;
   (void)notifier.ready();
 
-  // Feed period: half of WatchdogSec (0: no watchdog, then only STATUS once a second).
-  const double feed_s = notifier.watchdog_feed_period_s();
-  std::uint64_t last_beat = (*daemon)->control_heartbeat();
-  double next_feed = now_s();
-  double next_status = now_s();
-  for (;;) {
-    timespec wait{0, 50'000'000};
-    const int sig = sigtimedwait(&signals, nullptr, &wait);
-    if (sig == SIGTERM || sig == SIGINT) break;
-    const double t = now_s();
-    if (feed_s > 0 && t >= next_feed) {
-      next_feed = t + feed_s;
-      // Fed only while the control loop ticks: a stalled loop lets the watchdog expire, and
-      // systemd restarts the daemon.
-      const std::uint64_t beat = (*daemon)->control_heartbeat();
-      if (beat != last_beat) (void)notifier.watchdog();
-      last_beat = beat;
-    }
-    if (t >= next_status) {
-      next_status = t + 1.0;
-      (void)notifier.status((*daemon)->status_line());
-    }
-  }
+  serve(**daemon, notifier, signals);
   (void)notifier.stopping();
   (void)notifier.status("stopping: motion stopped in order");
   (*daemon)->shutdown(10.0);

@@ -11,10 +11,10 @@
 #include <vector>
 
 #include "command.hpp"
+#include "cdpr/config/config.hpp"
 #include "cdpr/control/motion_loop.hpp"
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/trajectory.hpp"
-#include "cdpr/config/config.hpp"
 #include "cdpr/io/grbl_link.hpp"
 #include "cdpr/io/grbl_settings.hpp"
 #include "cdpr/robot/robot_model.hpp"
@@ -155,69 +155,42 @@ Path need(Result<Path> p) {
   return std::move(*p);
 }
 
-}  // namespace
-
-void add_board_command(CLI::App& app, Context& ctx) {
-  auto a = std::make_shared<BoardArgs>();
-  CLI::App* cmd = app.add_subcommand("board", "Bring up a grbl 1.1 motion board: info, settings, move, run");
-  cmd->add_option("--config", a->config, "config file")->capture_default_str();
-  cmd->add_option("--port", a->port, "serial device (default: board.port of the config)");
-  cmd->add_option("--baud", a->baud, "baud rate (default: board.baud)");
-  cmd->require_subcommand(1);
-
-  CLI::App* info = cmd->add_subcommand("info", "welcome line, $I, axes, RX buffer size, state");
-  info->callback([a, &ctx] {
-    Session s = open_session(*a);
-    print_json(info_json(*s.link, s.cfg.board.port));
-    ctx.exit_code = 0;
-  });
-
-  CLI::App* settings = cmd->add_subcommand("settings", "compare $100-$133 with the robot model (--write: fix them)");
-  settings->add_flag("--write", a->write, "write the settings that differ");
-  settings->callback([a, &ctx] {
-    Session s = open_session(*a);
-    auto actual = s.link->read_settings();
-    if (!actual) throw std::runtime_error(actual.error().message);
-    const auto expected = expected_grbl_settings(s.model, s.cfg.board, s.link->info().grblhal);
-    auto checks = check_grbl_settings(expected, *actual);
-    nlohmann::json written = nlohmann::json::array();
-    if (a->write) {
-      for (const auto& c : checks) {
-        if (c.matches || !c.actual) continue;
-        const std::string line = format_grbl_setting(c.number, c.expected);
-        if (auto r = s.link->command(line); !r) throw std::runtime_error("writing " + line + ": " + r.error().message);
-        written.push_back(line);
-      }
-      actual = s.link->read_settings();
-      if (!actual) throw std::runtime_error(actual.error().message);
-      checks = check_grbl_settings(expected, *actual);
-    }
-    nlohmann::json list = nlohmann::json::array();
-    int differ = 0;
+/// `board settings`: $100-$133 against the robot model, and with --write the differing ones fixed.
+void board_settings(const BoardArgs& a, Context& ctx) {
+  Session s = open_session(a);
+  auto actual = s.link->read_settings();
+  if (!actual) throw std::runtime_error(actual.error().message);
+  const auto expected = expected_grbl_settings(s.model, s.cfg.board, s.link->info().grblhal);
+  auto checks = check_grbl_settings(expected, *actual);
+  nlohmann::json written = nlohmann::json::array();
+  if (a.write) {
     for (const auto& c : checks) {
-      if (!c.matches) ++differ;
-      list.push_back({{"setting", "$" + std::to_string(c.number)},
-                      {"name", c.name},
-                      {"expected", c.expected},
-                      {"actual", c.actual ? nlohmann::json(*c.actual) : nlohmann::json()},
-                      {"matches", c.matches}});
+      if (c.matches || !c.actual) continue;
+      const std::string line = format_grbl_setting(c.number, c.expected);
+      if (auto r = s.link->command(line); !r) throw std::runtime_error("writing " + line + ": " + r.error().message);
+      written.push_back(line);
     }
-    print_json({{"ok", differ == 0}, {"differences", differ}, {"written", written}, {"settings", list}});
-    ctx.exit_code = differ == 0 ? 0 : 1;
-  });
+    actual = s.link->read_settings();
+    if (!actual) throw std::runtime_error(actual.error().message);
+    checks = check_grbl_settings(expected, *actual);
+  }
+  nlohmann::json list = nlohmann::json::array();
+  int differ = 0;
+  for (const auto& c : checks) {
+    if (!c.matches) ++differ;
+    list.push_back({{"setting", "$" + std::to_string(c.number)},
+                    {"name", c.name},
+                    {"expected", c.expected},
+                    {"actual", c.actual ? nlohmann::json(*c.actual) : nlohmann::json()},
+                    {"matches", c.matches}});
+  }
+  print_json({{"ok", differ == 0}, {"differences", differ}, {"written", written}, {"settings", list}});
+  ctx.exit_code = differ == 0 ? 0 : 1;
+}
 
-  CLI::App* move = cmd->add_subcommand("move", "move the effector to X Y (mm) in a straight line");
-  move->add_option("pose", a->pose, "X Y in mm")->expected(2)->required();
-  move->add_option("--timeout-s", a->timeout_s, "stop the run after this long")->capture_default_str();
-  move->callback([a, &ctx] {
-    const Eigen::Vector2d target = finite_point(a->pose[0], a->pose[1], "pose");
-    Session s = open_session(*a);
-    Path p = make_line(target, target);
-    p.name = "move";
-    stream(s, p, *a, ctx);
-  });
-
-  CLI::App* run = cmd->add_subcommand("run", "stream a trajectory open-loop and report where the board ended");
+/// `board run line|circle|square|path`.
+void add_run_commands(CLI::App& cmd, const std::shared_ptr<BoardArgs>& a, Context& ctx) {
+  CLI::App* run = cmd.add_subcommand("run", "stream a trajectory open-loop and report where the board ended");
   run->add_option("--timeout-s", a->timeout_s, "stop the run after this long")->capture_default_str();
   run->require_subcommand(1);
   CLI::App* line = run->add_subcommand("line", "line X0 Y0 X1 Y1 (mm), reached from the current pose");
@@ -255,6 +228,41 @@ void add_board_command(CLI::App& app, Context& ctx) {
     Session s = open_session(*a);
     stream(s, p, *a, ctx);
   });
+}
+
+}  // namespace
+
+void add_board_command(CLI::App& app, Context& ctx) {
+  auto a = std::make_shared<BoardArgs>();
+  CLI::App* cmd = app.add_subcommand("board", "Bring up a grbl 1.1 motion board: info, settings, move, run");
+  cmd->add_option("--config", a->config, "config file")->capture_default_str();
+  cmd->add_option("--port", a->port, "serial device (default: board.port of the config)");
+  cmd->add_option("--baud", a->baud, "baud rate (default: board.baud)");
+  cmd->require_subcommand(1);
+
+  CLI::App* info = cmd->add_subcommand("info", "welcome line, $I, axes, RX buffer size, state");
+  info->callback([a, &ctx] {
+    Session s = open_session(*a);
+    print_json(info_json(*s.link, s.cfg.board.port));
+    ctx.exit_code = 0;
+  });
+
+  CLI::App* settings = cmd->add_subcommand("settings", "compare $100-$133 with the robot model (--write: fix them)");
+  settings->add_flag("--write", a->write, "write the settings that differ");
+  settings->callback([a, &ctx] { board_settings(*a, ctx); });
+
+  CLI::App* move = cmd->add_subcommand("move", "move the effector to X Y (mm) in a straight line");
+  move->add_option("pose", a->pose, "X Y in mm")->expected(2)->required();
+  move->add_option("--timeout-s", a->timeout_s, "stop the run after this long")->capture_default_str();
+  move->callback([a, &ctx] {
+    const Eigen::Vector2d target = finite_point(a->pose[0], a->pose[1], "pose");
+    Session s = open_session(*a);
+    Path p = make_line(target, target);
+    p.name = "move";
+    stream(s, p, *a, ctx);
+  });
+
+  add_run_commands(*cmd, a, ctx);
 }
 
 }  // namespace cdpr::cli

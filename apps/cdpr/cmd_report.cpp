@@ -239,6 +239,27 @@ Box bounds(const Path& p) {
   return b;
 }
 
+// Panel title at x: the path, then each group's pooled errors (one line each, the first three).
+void draw_panel_title(cv::Mat& img, int x, int oy, const std::string& key, const std::vector<const Run*>& runs,
+                      const std::vector<std::string>& groups) {
+  text(img, key, x, oy + 22, 0.6, kBlack, 1);
+  int line_y = oy + 42;
+  for (const auto& g : groups) {
+    std::vector<double> pooled;
+    for (const Run* r : runs) {
+      if (r->group == g) pooled.insert(pooled.end(), r->err.distance_mm.begin(), r->err.distance_mm.end());
+    }
+    if (pooled.empty() || line_y > oy + 74) continue;
+    const PathErrorStats s = summarize_distances(pooled);
+    const auto gi = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), g) - groups.begin());
+    cv::circle(img, {x + 4, line_y - 4}, 4, kGroupColours[gi % std::size(kGroupColours)], cv::FILLED, cv::LINE_AA);
+    text(img, g + ": RMS " + fmt("%.3f", s.rms_mm) + " mm, max " + fmt("%.3f", s.max_mm) + " mm, " +
+                  std::to_string(s.count) + " points",
+         x + 14, line_y, 0.45, kBlack, 1);
+    line_y += 16;
+  }
+}
+
 void draw_panel(cv::Mat& img, int ox, int oy, const std::string& key, const std::vector<const Run*>& runs,
                 const std::vector<std::string>& groups, double k) {
   constexpr int kPlot = 500, kLeft = 70, kTop = 90;
@@ -253,23 +274,7 @@ void draw_panel(cv::Mat& img, int ox, int oy, const std::string& key, const std:
     return Eigen::Vector2d(px0 + (q.x() - (cx - half)) * px_per_mm, py0 + (q.y() - (cy - half)) * px_per_mm);
   };
 
-  // Panel title: the path, then each group's pooled errors (one line each, the first three).
-  text(img, key, ox + kLeft, oy + 22, 0.6, kBlack, 1);
-  int line_y = oy + 42;
-  for (const auto& g : groups) {
-    std::vector<double> pooled;
-    for (const Run* r : runs) {
-      if (r->group == g) pooled.insert(pooled.end(), r->err.distance_mm.begin(), r->err.distance_mm.end());
-    }
-    if (pooled.empty() || line_y > oy + 74) continue;
-    const PathErrorStats s = summarize_distances(pooled);
-    const auto gi = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), g) - groups.begin());
-    cv::circle(img, {ox + kLeft + 4, line_y - 4}, 4, kGroupColours[gi % std::size(kGroupColours)], cv::FILLED, cv::LINE_AA);
-    text(img, g + ": RMS " + fmt("%.3f", s.rms_mm) + " mm, max " + fmt("%.3f", s.max_mm) + " mm, " +
-                  std::to_string(s.count) + " points",
-         ox + kLeft + 14, line_y, 0.45, kBlack, 1);
-    line_y += 16;
-  }
+  draw_panel_title(img, ox + kLeft, oy, key, runs, groups);
 
   // Grid and axes in mm.
   cv::rectangle(img, {px0, py0}, {px0 + kPlot, py0 + kPlot}, kWhite, cv::FILLED);

@@ -78,6 +78,65 @@ sim::RandomScene base_scene(const RenderArgs& a, bool random) {
   return r;
 }
 
+/// The options of `sim render` whose presence matters (given: they override the scene's value).
+struct RenderGiven {
+  CLI::Option *quality, *noise, *defocus, *motion, *tx, *ty, *dist, *off, *gain, *random, *effector;
+};
+
+/// `sim render`: one frame written to --out, its ground truth as a JSON line on stdout.
+void render_frame(const RenderArgs& a, const RenderGiven& g, Context& ctx) {
+  const bool random = g.random->count() > 0;
+  sim::RandomScene scene = base_scene(a, random);
+  sim::SceneSpec* spec = &scene.spec;
+  const Eigen::Vector2d eff =
+      random && g.effector->count() == 0 ? scene.effector_mm : Eigen::Vector2d(a.effector[0], a.effector[1]);
+  finite_or_throw(eff.x(), "--effector");
+  finite_or_throw(eff.y(), "--effector");
+  auto set = [](CLI::Option* o, double v, double& field, const char* name, double lo, double hi) {
+    if (o->count() == 0) return;
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      char msg[160];
+      std::snprintf(msg, sizeof msg, "%s must be a number in [%g, %g]", name, lo, hi);
+      throw UsageError(msg);
+    }
+    field = v;
+  };
+  set(g.noise, a.read_noise_dn, spec->read_noise_dn, "--read-noise-dn", 0, 100);
+  set(g.defocus, a.defocus_px, spec->defocus_sigma_px, "--defocus-px", 0, 20);
+  set(g.motion, a.motion_blur_px, spec->motion_blur_px, "--motion-blur-px", 0, 50);
+  set(g.tx, a.tilt_x_deg, spec->placement.tilt_x_deg, "--tilt-x-deg", -45, 45);
+  set(g.ty, a.tilt_y_deg, spec->placement.tilt_y_deg, "--tilt-y-deg", -45, 45);
+  set(g.dist, a.distance_mm, spec->placement.distance_mm, "--distance-mm", 200, 10000);
+  set(g.off, a.offset_mm, spec->effector_plane_offset_mm, "--effector-plane-offset-mm", -500, 500);
+  set(g.gain, a.light_gain, spec->light_gain, "--light-gain", 0, 10);
+  if (a.distractors) {
+    spec->distractors.disks = 3;
+    spec->distractors.rectangles = 3;
+    spec->distractors.specks = 12;
+    spec->distractors.crossing_cables = true;
+  }
+  if (g.quality->count() > 0) {
+    if (a.quality < 1 || a.quality > 100) throw UsageError("--quality must be 1..100");
+    scene.jpeg.quality = a.quality;
+  }
+  auto frame = sim::render_scene(*spec, eff);
+  if (!frame) throw UsageError(frame.error().message);
+  const auto bytes = encode_for(a.out, frame->image, scene.jpeg);
+  write_file(a.out, bytes.data(), bytes.size());
+  const std::string category = random ? std::string(sim::condition_name(scene.condition)) : a.category;
+  sim::FrameSetEntry e{category, a.index, std::filesystem::path(a.out).filename().string(),
+                       random ? std::string() : a.category + ".yaml", *spec, eff, scene.jpeg.quality,
+                       std::nullopt, "", ""};
+  std::cout << sim::truth_json_line(e, frame->truth) << "\n" << std::flush;
+  if (random) {
+    const bool tj = scene.jpeg.encoder == sim::JpegOptions::Encoder::turbojpeg;
+    std::cerr << "random scene: condition " << category << ", effector " << eff.x() << " " << eff.y() << " mm, JPEG "
+              << (tj ? "turbojpeg " : "opencv ") << scene.jpeg.subsampling << " q" << scene.jpeg.quality
+              << ", intrinsics " << (scene.intrinsics_known ? "known" : "unknown") << "\n";
+  }
+  ctx.exit_code = 0;
+}
+
 }  // namespace
 
 void add_sim_render_command(CLI::App& app, Context& ctx) {
@@ -108,59 +167,8 @@ void add_sim_render_command(CLI::App& app, Context& ctx) {
                      "distractors surroundings")
       ->capture_default_str();
   auto* o_effector = render->get_option("--effector");
-  render->callback([a, &ctx, o_quality, o_noise, o_defocus, o_motion, o_tx, o_ty, o_dist, o_off, o_gain, o_random,
-                    o_effector] {
-    const bool random = o_random->count() > 0;
-    sim::RandomScene scene = base_scene(*a, random);
-    sim::SceneSpec* spec = &scene.spec;
-    const Eigen::Vector2d eff =
-        random && o_effector->count() == 0 ? scene.effector_mm : Eigen::Vector2d(a->effector[0], a->effector[1]);
-    finite_or_throw(eff.x(), "--effector");
-    finite_or_throw(eff.y(), "--effector");
-    auto set = [](CLI::Option* o, double v, double& field, const char* name, double lo, double hi) {
-      if (o->count() == 0) return;
-      if (!std::isfinite(v) || v < lo || v > hi) {
-        char msg[160];
-        std::snprintf(msg, sizeof msg, "%s must be a number in [%g, %g]", name, lo, hi);
-        throw UsageError(msg);
-      }
-      field = v;
-    };
-    set(o_noise, a->read_noise_dn, spec->read_noise_dn, "--read-noise-dn", 0, 100);
-    set(o_defocus, a->defocus_px, spec->defocus_sigma_px, "--defocus-px", 0, 20);
-    set(o_motion, a->motion_blur_px, spec->motion_blur_px, "--motion-blur-px", 0, 50);
-    set(o_tx, a->tilt_x_deg, spec->placement.tilt_x_deg, "--tilt-x-deg", -45, 45);
-    set(o_ty, a->tilt_y_deg, spec->placement.tilt_y_deg, "--tilt-y-deg", -45, 45);
-    set(o_dist, a->distance_mm, spec->placement.distance_mm, "--distance-mm", 200, 10000);
-    set(o_off, a->offset_mm, spec->effector_plane_offset_mm, "--effector-plane-offset-mm", -500, 500);
-    set(o_gain, a->light_gain, spec->light_gain, "--light-gain", 0, 10);
-    if (a->distractors) {
-      spec->distractors.disks = 3;
-      spec->distractors.rectangles = 3;
-      spec->distractors.specks = 12;
-      spec->distractors.crossing_cables = true;
-    }
-    if (o_quality->count() > 0) {
-      if (a->quality < 1 || a->quality > 100) throw UsageError("--quality must be 1..100");
-      scene.jpeg.quality = a->quality;
-    }
-    auto frame = sim::render_scene(*spec, eff);
-    if (!frame) throw UsageError(frame.error().message);
-    const auto bytes = encode_for(a->out, frame->image, scene.jpeg);
-    write_file(a->out, bytes.data(), bytes.size());
-    const std::string category = random ? std::string(sim::condition_name(scene.condition)) : a->category;
-    sim::FrameSetEntry e{category, a->index, std::filesystem::path(a->out).filename().string(),
-                         random ? std::string() : a->category + ".yaml", *spec, eff, scene.jpeg.quality,
-                         std::nullopt, "", ""};
-    std::cout << sim::truth_json_line(e, frame->truth) << "\n" << std::flush;
-    if (random) {
-      const bool tj = scene.jpeg.encoder == sim::JpegOptions::Encoder::turbojpeg;
-      std::cerr << "random scene: condition " << category << ", effector " << eff.x() << " " << eff.y() << " mm, JPEG "
-                << (tj ? "turbojpeg " : "opencv ") << scene.jpeg.subsampling << " q" << scene.jpeg.quality
-                << ", intrinsics " << (scene.intrinsics_known ? "known" : "unknown") << "\n";
-    }
-    ctx.exit_code = 0;
-  });
+  const RenderGiven given{o_quality, o_noise, o_defocus, o_motion, o_tx, o_ty, o_dist, o_off, o_gain, o_random, o_effector};
+  render->callback([a, &ctx, given] { render_frame(*a, given, ctx); });
 
   auto r = std::make_shared<RecordArgs>();
   CLI::App* record = sim.add_subcommand("record-frames", "Regenerate the recorded frame set (data/frames)");

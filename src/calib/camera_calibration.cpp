@@ -47,6 +47,32 @@ Solve solve(const std::vector<Found>& found, const std::vector<cv::Point3f>& boa
   return s;
 }
 
+/// The board's inner corners in its own plane, mm (row by row).
+std::vector<cv::Point3f> board_points(const CameraCalibrationOptions& o) {
+  std::vector<cv::Point3f> board;
+  for (int r = 0; r < o.board_rows; ++r) {
+    for (int c = 0; c < o.board_cols; ++c) {
+      board.emplace_back(static_cast<float>(c * o.square_mm), static_cast<float>(r * o.square_mm), 0.0f);
+    }
+  }
+  return board;
+}
+
+/// The image size most views share (ties: the first seen).
+cv::Size most_common_size(const std::vector<cv::Mat>& grays) {
+  cv::Size size;
+  std::size_t best_count = 0;
+  for (const auto& g : grays) {
+    const auto n = static_cast<std::size_t>(
+        std::count_if(grays.begin(), grays.end(), [&](const cv::Mat& h) { return h.size() == g.size(); }));
+    if (n > best_count) {
+      best_count = n;
+      size = g.size();
+    }
+  }
+  return size;
+}
+
 }  // namespace
 
 Result<CameraCalibration> calibrate_camera(const std::vector<std::string>& paths, const CameraCalibrationOptions& o) {
@@ -57,12 +83,7 @@ Result<CameraCalibration> calibrate_camera(const std::vector<std::string>& paths
   }
   if (paths.size() < 3) return fail(fmt::format("{} images given, a calibration needs at least 3 views", paths.size()));
   const cv::Size pattern(o.board_cols, o.board_rows);
-  std::vector<cv::Point3f> board;
-  for (int r = 0; r < o.board_rows; ++r) {
-    for (int c = 0; c < o.board_cols; ++c) {
-      board.emplace_back(static_cast<float>(c * o.square_mm), static_cast<float>(r * o.square_mm), 0.0f);
-    }
-  }
+  const std::vector<cv::Point3f> board = board_points(o);
   CameraCalibration out;
   out.options = o;
   // All images are read first: the calibration's image size is the one most views share (ties:
@@ -75,16 +96,7 @@ Result<CameraCalibration> calibrate_camera(const std::vector<std::string>& paths
     if (gray.empty()) return fail(path + ": cannot read the image");
     grays.push_back(std::move(gray));
   }
-  cv::Size size;
-  std::size_t best_count = 0;
-  for (const auto& g : grays) {
-    const auto n = static_cast<std::size_t>(
-        std::count_if(grays.begin(), grays.end(), [&](const cv::Mat& h) { return h.size() == g.size(); }));
-    if (n > best_count) {
-      best_count = n;
-      size = g.size();
-    }
-  }
+  const cv::Size size = most_common_size(grays);
   std::vector<Found> found;
   for (std::size_t v = 0; v < paths.size(); ++v) {
     CameraView view;

@@ -216,45 +216,36 @@ std::vector<std::string> quality_gates(const GeometryCalibration& c, const Calib
   return reasons;
 }
 
-}  // namespace
-
-Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, const DrivesConfig& drives_in,
-                                               const CalibrationConfig& cal,
-                                               const std::vector<CalibrationSample>& samples,
-                                               const GeometrySolveOptions& options) {
-  if (samples.empty()) return fail("no samples");
-  if (!robot_in.home_mm || !drives_in.effective_diameter_mm) return fail("geometry calibration: config not finalized");
+// The solve mode (`auto` resolved) once the config and the samples are known to fit it.
+Result<std::string> solve_mode(const RobotConfig& robot, const DrivesConfig& drives, const CalibrationConfig& cal,
+                               const std::vector<CalibrationSample>& samples) {
+  if (!robot.home_mm || !drives.effective_diameter_mm) return fail("geometry calibration: config not finalized");
   const bool any_camera = std::any_of(samples.begin(), samples.end(), [](const auto& s) { return s.camera_mm; });
   std::string mode = cal.mode;
   if (mode == "auto") mode = any_camera ? "camera" : "steps_only";
   if (mode == "camera" && !any_camera) {
     return fail("calibration.mode is camera but no sample has x_mm, y_mm (use steps_only)");
   }
-  const bool steps_only = mode == "steps_only";
-  const bool spring = cal.cable_model == "spring";
-  if (spring && steps_only) {
+  if (cal.cable_model == "spring" && mode == "steps_only") {
     return fail("calibration.cable_model spring needs the camera (steps only: use cable_model rigid)");
   }
-  if (cal.fit_pulley_radius && robot_in.pulley_radius_mm <= 0) {
+  if (cal.fit_pulley_radius && robot.pulley_radius_mm <= 0) {
     return fail("calibration.fit_pulley_radius needs the pulley model (robot.pulley_radius_mm > 0)");
   }
-  if (auto ok = check_input(samples, drives_in, mode, cal.fit_pulley_radius); !ok) return std::unexpected(ok.error());
+  if (auto ok = check_input(samples, drives, mode, cal.fit_pulley_radius); !ok) return std::unexpected(ok.error());
+  return mode;
+}
 
-  RobotConfig robot = robot_in;
-  if (steps_only) to_gauge_frame(robot);
-  auto init = initial_values(robot, drives_in, samples, steps_only);
-  if (!init) return std::unexpected(init.error());
-  GeometryParams p = std::move(*init);
-
+ProblemSetup problem_setup(const RobotConfig& robot, const DrivesConfig& drives, const CalibrationConfig& cal,
+                           const std::vector<CalibrationSample>& samples, bool steps_only, bool spring) {
   ProblemSetup setup;
   for (int i = 0; i < kCables; ++i) {
     const double a = deg_to_rad(robot.pulley_inlet_deg[i]);
     setup.inlet[i] = Eigen::Vector2d(std::cos(a), std::sin(a));
     setup.offset[i] = robot.platform_offsets_mm[i];
-    setup.direction[i] = drives_in.direction[i];
+    setup.direction[i] = drives.direction[i];
   }
-  setup.steps_per_drum_rev =
-      static_cast<double>(drives_in.full_steps_per_rev) * drives_in.microsteps * drives_in.gear_ratio;
+  setup.steps_per_drum_rev = static_cast<double>(drives.full_steps_per_rev) * drives.microsteps * drives.gear_ratio;
   setup.cable_sigma_mm = cal.cable_sigma_mm;
   for (const auto& s : samples) {
     setup.camera_sigma_mm.push_back(s.camera_sigma_mm.value_or(Eigen::Vector2d::Constant(cal.camera_sigma_mm)));
@@ -263,14 +254,23 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
   setup.spring = spring;
   setup.stretch_for_force_mm = robot.external_force_N / cal.cable_stiffness_N_per_mm;
   setup.fit_radius = cal.fit_pulley_radius;
+  return setup;
+}
 
-  GeometryCalibration out;
-  out.mode = mode;
-  out.total_samples = static_cast<int>(samples.size());
+/// The last plain solve on the rows kept after rejection (no problem: too few rows were left).
+struct FinalSolve {
+  std::vector<int> kept;
+  ceres::Solver::Summary summary;
+  std::unique_ptr<detail::BuiltProblem> problem;
+};
+
+/// Every stage of the solve on `p`; counts iterations and lists rejected rows in `out`.
+FinalSolve solve_stages(GeometryParams& p, const ProblemSetup& setup, const std::vector<CalibrationSample>& samples,
+                        const CalibrationConfig& cal, const std::string& mode, const GeometrySolveOptions& options,
+                        GeometryCalibration& out) {
   std::vector<int> rows(samples.size());
   std::iota(rows.begin(), rows.end(), 0);
-
-  if (spring) {
+  if (setup.spring) {
     // Rows whose every cable state is known (the robot hanging on its upper cables, the others
     // paid out) make a smooth problem without hinges: solve them first, so the hinge of the other
     // rows starts from cables that are right (a hinge that calls a taut cable slack has no
@@ -295,9 +295,7 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
     out.iterations += static_cast<int>(summary.iterations.size());
   }
   // Reject, solve plainly on the kept rows, and re-check (an outlier can hide behind another).
-  std::vector<int> kept;
-  ceres::Solver::Summary final_summary;
-  std::unique_ptr<detail::BuiltProblem> final_problem;
+  FinalSolve f;
   for (int round = 0; round < 3; ++round) {
     std::vector<int> next;
     out.rejected_rows.clear();
@@ -305,19 +303,22 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
       const detail::SampleResiduals r = detail::sample_residuals(p, setup, samples, row);
       (r.chi > cal.outlier_threshold_sigma ? out.rejected_rows : next).push_back(row);
     }
-    if (round > 0 && next == kept) break;
-    kept = std::move(next);
-    if (static_cast<int>(kept.size()) < geometry_parameter_count(mode, cal.fit_pulley_radius)) break;
-    final_problem = std::make_unique<detail::BuiltProblem>();
-    detail::build_problem(*final_problem, p, setup, samples, kept, detail::Loss::none, 1.0, options);
-    final_summary = detail::solve_problem(*final_problem, options, cal.max_iterations);
-    out.iterations += static_cast<int>(final_summary.iterations.size());
+    if (round > 0 && next == f.kept) break;
+    f.kept = std::move(next);
+    if (static_cast<int>(f.kept.size()) < geometry_parameter_count(mode, cal.fit_pulley_radius)) break;
+    f.problem = std::make_unique<detail::BuiltProblem>();
+    detail::build_problem(*f.problem, p, setup, samples, f.kept, detail::Loss::none, 1.0, options);
+    f.summary = detail::solve_problem(*f.problem, options, cal.max_iterations);
+    out.iterations += static_cast<int>(f.summary.iterations.size());
   }
-  out.samples = static_cast<int>(kept.size());
+  return f;
+}
 
-  // Estimates into config form.
+/// The estimates in config form (robot, drives, poses), and what steps alone cannot determine.
+void store_estimates(GeometryCalibration& out, const GeometryParams& p, const RobotConfig& robot,
+                     const DrivesConfig& drives, bool steps_only) {
   out.robot = robot;
-  out.drives = drives_in;
+  out.drives = drives;
   std::array<double, kCables> diam{}, l0{};
   for (int i = 0; i < kCables; ++i) {
     out.robot.anchors_mm[i] = Eigen::Vector2d(p.anchor[i][0], p.anchor[i][1]);
@@ -336,64 +337,101 @@ Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, cons
                     "see the robot's size); effective diameters and zero lengths are relative to it",
                     robot.anchors_mm[1].x())};
   }
+}
+
+/// out.sigma from the final problem's covariance; a reason when it cannot be had.
+void estimate_sigma(GeometryCalibration& out, const GeometryParams& p, detail::BuiltProblem& problem, const Stats& st,
+                    const std::string& mode, const CalibrationConfig& cal, bool steps_only,
+                    std::vector<std::string>& reasons) {
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = 1;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (double* b : problem.geometry_blocks) blocks.emplace_back(b, b);
+  if (!cov.Compute(blocks, &problem.problem)) {
+    reasons.push_back("the covariance could not be computed (rank deficient problem)");
+    return;
+  }
+  // A-priori sigmas, inflated when the fit is worse than they claim (never deflated).
+  const int unknowns = geometry_parameter_count(mode, cal.fit_pulley_radius) + 2 * out.samples;
+  const int dof = std::max(1, st.residuals - unknowns);
+  const double inflate = std::sqrt(std::max(1.0, st.chi2 / dof));
+  GeometrySigma sg;
+  bool finite = true;
+  auto sigma_of = [&](const double* b, int size, int k) {
+    double c[4] = {0, 0, 0, 0};
+    cov.GetCovarianceBlock(b, b, c);
+    const double v = std::sqrt(std::max(0.0, c[k * size + k])) * inflate;
+    finite = finite && std::isfinite(v);
+    return v;
+  };
+  for (int i = 0; i < kCables; ++i) {
+    if (!(steps_only && i < 2)) {
+      sg.anchors_mm[i] = Eigen::Vector2d(sigma_of(p.anchor[i].data(), 2, 0), sigma_of(p.anchor[i].data(), 2, 1));
+    }
+    sg.length_at_zero_steps_mm[i] = sigma_of(&p.l0[i], 1, 0);
+    sg.effective_diameter_mm[i] = sigma_of(&p.diameter[i], 1, 0);
+  }
+  if (cal.fit_pulley_radius) sg.pulley_radius_mm = sigma_of(&p.radius, 1, 0);
+  if (finite) {
+    out.sigma = sg;
+  } else {
+    reasons.push_back("the covariance is not finite (rank deficient problem)");
+  }
+}
+
+}  // namespace
+
+Result<GeometryCalibration> calibrate_geometry(const RobotConfig& robot_in, const DrivesConfig& drives_in,
+                                               const CalibrationConfig& cal,
+                                               const std::vector<CalibrationSample>& samples,
+                                               const GeometrySolveOptions& options) {
+  if (samples.empty()) return fail("no samples");
+  auto resolved = solve_mode(robot_in, drives_in, cal, samples);
+  if (!resolved) return std::unexpected(resolved.error());
+  const std::string mode = std::move(*resolved);
+  const bool steps_only = mode == "steps_only";
+  const bool spring = cal.cable_model == "spring";
+
+  RobotConfig robot = robot_in;
+  if (steps_only) to_gauge_frame(robot);
+  auto init = initial_values(robot, drives_in, samples, steps_only);
+  if (!init) return std::unexpected(init.error());
+  GeometryParams p = std::move(*init);
+  const ProblemSetup setup = problem_setup(robot, drives_in, cal, samples, steps_only, spring);
+
+  GeometryCalibration out;
+  out.mode = mode;
+  out.total_samples = static_cast<int>(samples.size());
+  FinalSolve final_solve = solve_stages(p, setup, samples, cal, mode, options, out);
+  const std::vector<int>& kept = final_solve.kept;
+  out.samples = static_cast<int>(kept.size());
+  store_estimates(out, p, robot, drives_in, steps_only);
 
   const Stats st = residual_stats(p, setup, samples, kept);
   out.rms_mm = st.rms_mm;
   out.max_residual_mm = st.max_mm;
   out.cable_rms_mm = st.cable_rms_mm;
   out.camera_rms_mm = st.camera_rms_mm;
-  out.termination = final_problem ? termination_name(final_summary) : "NOT_SOLVED";
+  out.termination = final_solve.problem ? termination_name(final_solve.summary) : "NOT_SOLVED";
 
   std::vector<std::string> reasons;
-  if (!final_problem) {
+  const ceres::Solver::Summary& final_summary = final_solve.summary;
+  if (!final_solve.problem) {
     reasons.push_back(fmt::format("only {} samples left after rejecting outliers, too few to solve", kept.size()));
   } else if (final_summary.termination_type == ceres::FAILURE || final_summary.termination_type == ceres::NO_CONVERGENCE) {
     reasons.push_back("the solver did not converge: " + final_summary.message);
   }
-  if (final_problem) {
-    const std::vector<std::string> missing = detail::undeterminable_parameters(*final_problem, cal.fit_pulley_radius);
+  if (final_solve.problem) {
+    const std::vector<std::string> missing = detail::undeterminable_parameters(*final_solve.problem, cal.fit_pulley_radius);
     if (!missing.empty()) {
       std::string list;
       for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
       reasons.push_back("rank deficient: the data cannot determine " + list);
       out.undetermined.insert(out.undetermined.end(), missing.begin(), missing.end());
     } else if (options.compute_covariance) {
-      ceres::Covariance::Options co;
-      co.algorithm_type = ceres::SPARSE_QR;
-      co.num_threads = 1;
-      ceres::Covariance cov(co);
-      std::vector<std::pair<const double*, const double*>> blocks;
-      for (double* b : final_problem->geometry_blocks) blocks.emplace_back(b, b);
-      if (!cov.Compute(blocks, &final_problem->problem)) {
-        reasons.push_back("the covariance could not be computed (rank deficient problem)");
-      } else {
-        // A-priori sigmas, inflated when the fit is worse than they claim (never deflated).
-        const int unknowns = geometry_parameter_count(mode, cal.fit_pulley_radius) + 2 * out.samples;
-        const int dof = std::max(1, st.residuals - unknowns);
-        const double inflate = std::sqrt(std::max(1.0, st.chi2 / dof));
-        GeometrySigma sg;
-        bool finite = true;
-        auto sigma_of = [&](const double* b, int size, int k) {
-          double c[4] = {0, 0, 0, 0};
-          cov.GetCovarianceBlock(b, b, c);
-          const double v = std::sqrt(std::max(0.0, c[k * size + k])) * inflate;
-          finite = finite && std::isfinite(v);
-          return v;
-        };
-        for (int i = 0; i < kCables; ++i) {
-          if (!(steps_only && i < 2)) {
-            sg.anchors_mm[i] = Eigen::Vector2d(sigma_of(p.anchor[i].data(), 2, 0), sigma_of(p.anchor[i].data(), 2, 1));
-          }
-          sg.length_at_zero_steps_mm[i] = sigma_of(&p.l0[i], 1, 0);
-          sg.effective_diameter_mm[i] = sigma_of(&p.diameter[i], 1, 0);
-        }
-        if (cal.fit_pulley_radius) sg.pulley_radius_mm = sigma_of(&p.radius, 1, 0);
-        if (finite) {
-          out.sigma = sg;
-        } else {
-          reasons.push_back("the covariance is not finite (rank deficient problem)");
-        }
-      }
+      estimate_sigma(out, p, *final_solve.problem, st, mode, cal, steps_only, reasons);
     }
     std::vector<Eigen::Vector2d> kept_poses;
     for (int row : kept) kept_poses.push_back(out.poses_mm[row]);

@@ -22,8 +22,7 @@ namespace cdpr::io {
 
 std::int64_t new_command_id() {
   static std::atomic<std::int64_t> last{0};
-  const auto ns = static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+  const auto ns = static_cast<std::uint64_t>(monotonic_now_ns());
   const std::uint64_t pid = static_cast<std::uint64_t>(::getpid());
   auto id = static_cast<std::int64_t>(((pid << 32) ^ ns) & 0x7fffffffffffffffULL);
   if (id == 0) id = 1;
@@ -33,10 +32,6 @@ std::int64_t new_command_id() {
     const std::int64_t next = id == prev ? (prev == 0x7fffffffffffffffLL ? 1 : prev + 1) : id;
     if (last.compare_exchange_weak(prev, next)) return next;
   }
-}
-
-double steady_now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 const char* to_string(CommandOutcome o) {
@@ -227,6 +222,20 @@ Result<std::vector<RecordRow>> read_record_csv(const std::string& file) {
 // ---------------------------------------------------------------------------------------------
 // CommandClient
 
+namespace {
+
+cdpr::command_t command_message(const CommandRequest& req, std::int64_t id) {
+  cdpr::command_t msg{};
+  msg.id = id;
+  msg.name = req.name;
+  msg.arg_count = static_cast<std::int32_t>(req.args.size());
+  msg.args = req.args;
+  msg.text = req.text;
+  return msg;
+}
+
+}  // namespace
+
 struct CommandClient::Shared {
   Clock clock;
   std::int64_t malformed = 0;
@@ -246,6 +255,33 @@ struct CommandClient::Shared {
   std::int64_t other_instance = 0;   // a state from another instance arrived after the accept
   cdpr::command_ack_t last_ack;
   std::vector<RecordRow>* record = nullptr;
+
+  /// Forgets the previous command: `new_id` is in flight now, its telemetry rows go to `rows`.
+  void start(std::int64_t new_id, std::vector<RecordRow>* rows) {
+    id = new_id;
+    accepted = false;
+    final = false;
+    accept_at_s = 0;
+    daemon_instance = other_instance = 0;
+    last_ack = cdpr::command_ack_t{};
+    record = rows;
+  }
+
+  /// How the command ended, once its final acknowledgement is here.
+  CommandOutcome final_outcome() const {
+    if (!last_ack.accepted) return CommandOutcome::refused;
+    return last_ack.succeeded ? CommandOutcome::succeeded : CommandOutcome::failed;
+  }
+
+  /// What the last acknowledgement of the command in flight says, into `reply`.
+  void fill_reply(CommandReply& reply) const {
+    if (last_ack.id != id) return;
+    reply.accepted = last_ack.accepted != 0;
+    reply.done = last_ack.done != 0;
+    reply.succeeded = last_ack.succeeded != 0;
+    reply.reason = last_ack.reason;
+    reply.error_mm.assign(last_ack.error_mm.begin(), last_ack.error_mm.end());
+  }
 
   void on_ack(std::span<const std::uint8_t> d) {
     auto m = decode_message<cdpr::command_ack_t>(d);
@@ -371,20 +407,9 @@ std::int64_t CommandClient::malformed_messages() const { return shared_->malform
 Result<CommandReply> CommandClient::send(const CommandRequest& req, const CommandWaitOptions& opt, std::int64_t id,
                                          std::vector<RecordRow>* record) {
   Shared& s = *shared_;
-  s.id = id != 0 ? id : new_command_id();
-  s.accepted = false;
-  s.final = false;
-  s.accept_at_s = 0;
-  s.daemon_instance = s.other_instance = 0;
-  s.last_ack = cdpr::command_ack_t{};
-  s.record = record;
+  s.start(id != 0 ? id : new_command_id(), record);
 
-  cdpr::command_t msg{};
-  msg.id = s.id;
-  msg.name = req.name;
-  msg.arg_count = static_cast<std::int32_t>(req.args.size());
-  msg.args = req.args;
-  msg.text = req.text;
+  cdpr::command_t msg = command_message(req, s.id);
 
   CommandReply reply;
   reply.id = s.id;
@@ -404,26 +429,15 @@ Result<CommandReply> CommandClient::send(const CommandRequest& req, const Comman
   auto done = [&](CommandOutcome o, std::string reason) -> Result<CommandReply> {
     reply.outcome = o;
     reply.elapsed_s = clock_() - t0;
-    const cdpr::command_ack_t& a = s.last_ack;
-    if (a.id == s.id) {
-      reply.accepted = a.accepted != 0;
-      reply.done = a.done != 0;
-      reply.succeeded = a.succeeded != 0;
-      reply.reason = a.reason;
-      reply.error_mm.assign(a.error_mm.begin(), a.error_mm.end());
-    }
+    s.fill_reply(reply);
     if (!reason.empty()) reply.reason = std::move(reason);
     s.record = nullptr;
     s.id = 0;
     return reply;
   };
-  auto outcome_of_final = [&] {
-    if (!s.last_ack.accepted) return CommandOutcome::refused;
-    return s.last_ack.succeeded ? CommandOutcome::succeeded : CommandOutcome::failed;
-  };
 
   for (;;) {
-    if (s.final) return done(outcome_of_final(), "");
+    if (s.final) return done(s.final_outcome(), "");
     const double now = clock_();
     double wait_s = 0;
     if (!s.accepted) {
@@ -447,7 +461,7 @@ Result<CommandReply> CommandClient::send(const CommandRequest& req, const Comman
       // Commands that end at once (stop, estop, clear) often have their done ack queued right
       // behind the accept: take it if it is already here, without waiting.
       if (auto r = bus_.handle(0); !r) return std::unexpected(r.error());
-      if (s.final) return done(outcome_of_final(), "");
+      if (s.final) return done(s.final_outcome(), "");
       return done(CommandOutcome::accepted, "");
     } else {
       const double left = opt.done_timeout_s - (now - s.accept_at_s);

@@ -59,6 +59,23 @@ constexpr StateName kStates[] = {{"Idle", GrblState::idle},   {"Run", GrblState:
 
 bool starts_with(std::string_view s, std::string_view p) { return s.substr(0, p.size()) == p; }
 
+/// An MPos, WPos or WCO field; `pos_axes` is set by a position (not by a WCO alone).
+Result<void> parse_position(std::string_view key, std::string_view val, GrblStatus& st, int& pos_axes) {
+  auto& dst = key == "MPos" ? st.mpos_mm : key == "WPos" ? st.wpos_mm : st.wco_mm;
+  const int n = parse_list(val, dst);
+  if (n < 1) return fail("bad " + std::string(key) + " '" + std::string(val) + "'");
+  if (key == "WCO") {
+    st.has_wco = true;
+  } else {
+    if (st.has_mpos || st.has_wpos) return fail("both MPos and WPos in status report");
+    (key == "MPos" ? st.has_mpos : st.has_wpos) = true;
+    pos_axes = n;
+  }
+  if (st.axes != 0 && st.axes != n) return fail("axis counts of MPos/WPos and WCO differ");
+  st.axes = n;
+  return {};
+}
+
 }  // namespace
 
 const char* to_string(GrblState s) {
@@ -102,18 +119,7 @@ Result<GrblStatus> parse_status(std::string_view line) {
     } else if (colon == std::string_view::npos) {
       return fail("unknown state '" + std::string(field) + "'");
     } else if (key == "MPos" || key == "WPos" || key == "WCO") {
-      auto& dst = key == "MPos" ? st.mpos_mm : key == "WPos" ? st.wpos_mm : st.wco_mm;
-      const int n = parse_list(val, dst);
-      if (n < 1) return fail("bad " + std::string(key) + " '" + std::string(val) + "'");
-      if (key == "WCO") {
-        st.has_wco = true;
-      } else {
-        if (st.has_mpos || st.has_wpos) return fail("both MPos and WPos in status report");
-        (key == "MPos" ? st.has_mpos : st.has_wpos) = true;
-        pos_axes = n;
-      }
-      if (st.axes != 0 && st.axes != n) return fail("axis counts of MPos/WPos and WCO differ");
-      st.axes = n;
+      if (auto r = parse_position(key, val, st, pos_axes); !r) return std::unexpected(r.error());
     } else if (key == "Bf") {
       const auto comma = val.find(',');
       if (comma == std::string_view::npos || !parse_int(val.substr(0, comma), st.planner_blocks_free) ||
@@ -292,14 +298,14 @@ bool append_number(char*& p, char* end, double v, int decimals) {
 }
 }  // namespace
 
-std::size_t format_g1(char* out, std::size_t cap, std::string_view letters, const std::array<double, 4>& axis_mm,
+std::size_t format_g1(char* out, std::size_t cap, std::string_view letters, const std::array<double, kCables>& axis_mm,
                       double feed_mm_min) {
   if (letters.size() != 4 || cap < 4) return 0;
   char* p = out;
   char* end = out + cap - 1;  // room for '\n'
   *p++ = 'G';
   *p++ = '1';
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < kCables; ++i) {
     if (!std::isfinite(axis_mm[i]) || p >= end) return 0;
     *p++ = letters[static_cast<std::size_t>(i)];
     if (!append_number(p, end, axis_mm[i], 4)) return 0;

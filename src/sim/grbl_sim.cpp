@@ -15,21 +15,17 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include "cdpr/core/clock.hpp"
 #include "cdpr/io/board_options.hpp"
-#include "cdpr/sim/sim_options.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/sim/pty.hpp"
+#include "cdpr/sim/sim_options.hpp"
 
 namespace cdpr {
 
 namespace {
 
 constexpr std::size_t kLineMax = 80;  // grbl's LINE_BUFFER_SIZE
-const char* kAxisLetters = "XYZABC";
-
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 std::map<int, double> factory_settings(int axes, bool grblhal) {
   std::map<int, double> s{{0, 10},  {1, 25},  {2, 0},     {3, 0},  {4, 0},   {5, 0},   {6, 0},  {10, 1},
@@ -58,7 +54,7 @@ GrblSimOptions grbl_sim_options(const SimBoardConfig& sim, const RobotModel* mod
   o.planner_blocks = sim.planner_blocks;
   o.garbage_line_rate = sim.garbage_line_rate;
   if (sim.preload_settings && model && board) {
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < kCables; ++i) {
       o.settings.emplace_back(100 + i, model->steps_per_mm(i));
       o.settings.emplace_back(110 + i, board->max_rate_mm_min[static_cast<std::size_t>(i)]);
       o.settings.emplace_back(120 + i, board->acceleration_mm_s2[static_cast<std::size_t>(i)]);
@@ -330,15 +326,7 @@ struct GrblSim::State {
         error(8, false);
         return true;
       }
-      char buf[64];
-      for (const auto& [n, v] : settings) {
-        if (integer_setting(n) || n == 376) {
-          std::snprintf(buf, sizeof buf, "$%d=%d", n, static_cast<int>(v));
-        } else {
-          std::snprintf(buf, sizeof buf, "$%d=%.3f", n, v);
-        }
-        send(buf);
-      }
+      send_settings();
     } else if (line == "$X") {
       if (mode == Mode::alarm) {
         mode = Mode::idle;
@@ -348,49 +336,12 @@ struct GrblSim::State {
       error(8, false);
       return true;
     } else if (line == "$I") {
-      if (opt.classic) {
-        send("[VER:1.1h.20190830:]");
-        send("[OPT:V," + std::to_string(motion.planner_free() + (motion.idle() ? 0 : 0)) + "," +
-             std::to_string(rx.size() + 1) + "]");
-      } else {
-        send("[VER:1.1f.20231210:]");
-        send("[OPT:VNMSL," + std::to_string(opt.planner_blocks) + "," + std::to_string(rx.size() + 1) + "," +
-             std::to_string(opt.axes) + ",0]");
-        send(std::string("[AXS:") + std::to_string(opt.axes) + ":" + std::string(kAxisLetters, static_cast<std::size_t>(opt.axes)) + "]");
-        send("[FIRMWARE:grblHAL]");
-      }
+      send_build_info();
     } else if (line == "$H") {
       error(5, false);
       return true;
     } else if (line.size() > 1 && std::isdigit(static_cast<unsigned char>(line[1]))) {
-      const auto eq = line.find('=');
-      if (eq == std::string::npos) {
-        error(3, false);
-        return true;
-      }
-      char* end = nullptr;
-      const long n = std::strtol(line.c_str() + 1, &end, 10);
-      const std::string vs = line.substr(eq + 1);
-      char* vend = nullptr;
-      const double v = std::strtod(vs.c_str(), &vend);
-      if (end != line.c_str() + eq || vs.empty() || *vend != '\0' || !std::isfinite(v)) {
-        error(2, false);
-        return true;
-      }
-      if (settings.find(static_cast<int>(n)) == settings.end()) {
-        error(3, false);
-        return true;
-      }
-      if (v < 0) {
-        error(4, false);
-        return true;
-      }
-      if (n >= 100 && n < 140 && v <= 0 && n < 130) {
-        error(4, false);
-        return true;
-      }
-      settings[static_cast<int>(n)] = v;
-      apply_limits();
+      if (!write_setting(line)) return true;  // the error is sent
     } else {
       error(3, false);
       return true;
@@ -399,16 +350,105 @@ struct GrblSim::State {
     return true;
   }
 
-  bool gcode(const std::string& line, bool jog) {
-    // Parse words.
+  /// `$$`: every setting, integers as integers.
+  void send_settings() {
+    char buf[64];
+    for (const auto& [n, v] : settings) {
+      if (integer_setting(n) || n == 376) {
+        std::snprintf(buf, sizeof buf, "$%d=%d", n, static_cast<int>(v));
+      } else {
+        std::snprintf(buf, sizeof buf, "$%d=%.3f", n, v);
+      }
+      send(buf);
+    }
+  }
+
+  /// `$I`: version and build options (planner blocks, RX buffer size, axes) as each firmware says them.
+  void send_build_info() {
+    if (opt.classic) {
+      send("[VER:1.1h.20190830:]");
+      send("[OPT:V," + std::to_string(motion.planner_free() + (motion.idle() ? 0 : 0)) + "," +
+           std::to_string(rx.size() + 1) + "]");
+    } else {
+      send("[VER:1.1f.20231210:]");
+      send("[OPT:VNMSL," + std::to_string(opt.planner_blocks) + "," + std::to_string(rx.size() + 1) + "," +
+           std::to_string(opt.axes) + ",0]");
+      send(std::string("[AXS:") + std::to_string(opt.axes) + ":" + std::string(kGrblAxisLetters.substr(0, static_cast<std::size_t>(opt.axes))) + "]");
+      send("[FIRMWARE:grblHAL]");
+    }
+  }
+
+  /// `$N=value`; false after sending the error of a malformed, unknown or out-of-range one.
+  bool write_setting(const std::string& line) {
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) {
+      error(3, false);
+      return false;
+    }
+    char* end = nullptr;
+    const long n = std::strtol(line.c_str() + 1, &end, 10);
+    const std::string vs = line.substr(eq + 1);
+    char* vend = nullptr;
+    const double v = std::strtod(vs.c_str(), &vend);
+    if (end != line.c_str() + eq || vs.empty() || *vend != '\0' || !std::isfinite(v)) {
+      error(2, false);
+      return false;
+    }
+    if (settings.find(static_cast<int>(n)) == settings.end()) {
+      error(3, false);
+      return false;
+    }
+    if (v < 0) {
+      error(4, false);
+      return false;
+    }
+    if (n >= 100 && n < 140 && v <= 0 && n < 130) {
+      error(4, false);
+      return false;
+    }
+    settings[static_cast<int>(n)] = v;
+    apply_limits();
+    return true;
+  }
+
+  /// The words of one G-code line: G and M codes in order, every other letter once.
+  struct GcodeWords {
     std::map<char, double> words;
-    std::vector<int> gs;
+    std::vector<int> gs;  ///< G codes times 10 (G1 = 10, G90.1 = 901)
     std::vector<int> ms;
+  };
+  /// The modal state a line asks for.
+  struct GcodeModes {
+    bool dwell = false;
+    bool motion_g1 = true;
+    bool rapid = false;
+    bool abs_mode = true;
+  };
+
+  bool gcode(const std::string& line, bool jog) {
+    GcodeWords w;
+    if (!parse_words(line, w)) return true;  // the error is sent
+    GcodeModes m;
+    m.abs_mode = absolute;
+    if (!parse_modes(w, m)) return true;
+    bool has_axis = false;
+    for (int i = 0; i < opt.axes; ++i) has_axis = has_axis || w.words.count(kGrblAxisLetters[static_cast<std::size_t>(i)]);
+    if (m.dwell) return gcode_dwell(w.words);
+    if (!w.ms.empty() && !has_axis) {
+      if (!motion.idle()) return false;  // M2/M30 synchronise too
+      ok();
+      return true;
+    }
+    return gcode_motion(w.words, m, has_axis, jog);
+  }
+
+  /// Splits a line into words; false after sending the error of a malformed one.
+  bool parse_words(const std::string& line, GcodeWords& w) {
     for (std::size_t i = 0; i < line.size();) {
       const char letter = line[i];
       if (letter < 'A' || letter > 'Z') {
         error(1, true);
-        return true;
+        return false;
       }
       std::size_t j = i + 1;
       while (j < line.size() && (std::isdigit(static_cast<unsigned char>(line[j])) || line[j] == '.' || line[j] == '-' || line[j] == '+')) ++j;
@@ -417,79 +457,79 @@ struct GrblSim::State {
       const double v = std::strtod(num.c_str(), &end);
       if (num.empty() || *end != '\0' || !std::isfinite(v)) {
         error(2, true);
-        return true;
+        return false;
       }
       if (letter == 'G') {
-        gs.push_back(static_cast<int>(std::lround(v * 10)));
+        w.gs.push_back(static_cast<int>(std::lround(v * 10)));
       } else if (letter == 'M') {
-        ms.push_back(static_cast<int>(v));
+        w.ms.push_back(static_cast<int>(v));
       } else {
-        const char* axis = std::strchr(kAxisLetters, letter);
-        const bool axis_ok = axis && (axis - kAxisLetters) < opt.axes;
+        const int axis = grbl_axis_index(letter);
+        const bool axis_ok = axis >= 0 && axis < opt.axes;
         if (!axis_ok && letter != 'F' && letter != 'P' && letter != 'N' && letter != 'S' && letter != 'T') {
           error(20, true);
-          return true;
+          return false;
         }
-        if (words.count(letter)) {
+        if (w.words.count(letter)) {
           error(25, true);
-          return true;
+          return false;
         }
-        words[letter] = v;
+        w.words[letter] = v;
       }
       i = j;
     }
-    bool dwell = false;
-    bool motion_g1 = true;
-    bool rapid = false;
-    bool abs_mode = absolute;
-    for (int g : gs) {
+    return true;
+  }
+
+  /// The G and M codes of a line; false after sending the error of an unsupported one.
+  bool parse_modes(const GcodeWords& w, GcodeModes& m) {
+    for (int g : w.gs) {
       switch (g) {
-        case 0: rapid = true; motion_g1 = false; break;
-        case 10: rapid = false; motion_g1 = true; break;
-        case 40: dwell = true; break;
-        case 900: abs_mode = true; break;
-        case 910: abs_mode = false; break;
+        case 0: m.rapid = true; m.motion_g1 = false; break;
+        case 10: m.rapid = false; m.motion_g1 = true; break;
+        case 40: m.dwell = true; break;
+        case 900: m.abs_mode = true; break;
+        case 910: m.abs_mode = false; break;
         case 170: case 210: case 940: case 540: break;
         case 530: break;
-        default: error(20, true); return true;
+        default: error(20, true); return false;
       }
     }
-    for (int m : ms) {
-      if (m != 2 && m != 30 && m != 5 && m != 3 && m != 9) {
+    for (int code : w.ms) {
+      if (code != 2 && code != 30 && code != 5 && code != 3 && code != 9) {
         error(20, true);
-        return true;
+        return false;
       }
     }
-    bool has_axis = false;
-    for (int i = 0; i < opt.axes; ++i) has_axis = has_axis || words.count(kAxisLetters[i]);
-    if (dwell) {
-      if (!words.count('P')) {
-        error(2, true);
-        return true;
-      }
-      if (words['P'] < 0) {
-        error(4, true);
-        return true;
-      }
-      // G4 waits for the planner to empty, then dwells.
-      if (!motion.idle() || motion.moving()) return false;
-      if (dwell_until < 0) dwell_until = now_s() + words['P'];
-      if (now_s() < dwell_until) return false;
-      dwell_until = -1;
-      ok();
+    return true;
+  }
+
+  /// G4: waits for the planner to empty, then dwells. False while the line must wait.
+  bool gcode_dwell(std::map<char, double>& words) {
+    if (!words.count('P')) {
+      error(2, true);
       return true;
     }
-    if (!ms.empty() && !has_axis) {
-      if (!motion.idle()) return false;  // M2/M30 synchronise too
-      ok();
+    if (words['P'] < 0) {
+      error(4, true);
       return true;
     }
+    if (!motion.idle() || motion.moving()) return false;
+    if (dwell_until < 0) dwell_until = monotonic_now_s() + words['P'];
+    if (monotonic_now_s() < dwell_until) return false;
+    dwell_until = -1;
+    ok();
+    return true;
+  }
+
+  /// A motion (or feed-only) line; false while it must wait for room in the planner.
+  bool gcode_motion(std::map<char, double>& words, const GcodeModes& m, bool has_axis, bool jog) {
     if (jog && (!words.count('F') || words['F'] <= 0)) {
       error(22, false);
       return true;
     }
     if (!jog) {
-      absolute = abs_mode;
+      absolute = m.abs_mode;
       if (words.count('F')) {
         if (words['F'] <= 0) {
           error(4, true);
@@ -502,7 +542,7 @@ struct GrblSim::State {
       ok();
       return true;
     }
-    if (!jog && !rapid && motion_g1 && feed_mm_min <= 0) {
+    if (!jog && !m.rapid && m.motion_g1 && feed_mm_min <= 0) {
       error(22, true);
       return true;
     }
@@ -516,12 +556,12 @@ struct GrblSim::State {
     }
     // grbl keeps the parser position unrounded; relative moves start from it.
     SimAxes target = gc_pos;
-    const bool abs_target = jog ? abs_mode : absolute;
+    const bool abs_target = jog ? m.abs_mode : absolute;
     for (int i = 0; i < opt.axes; ++i) {
-      const char l = kAxisLetters[i];
+      const char l = kGrblAxisLetters[static_cast<std::size_t>(i)];
       if (words.count(l)) target[i] = abs_target ? words[l] : target[i] + words[l];
     }
-    const double f = jog ? words['F'] : (rapid ? 0.0 : feed_mm_min);
+    const double f = jog ? words['F'] : (m.rapid ? 0.0 : feed_mm_min);
     motion.add_block(target, f);
     gc_pos = target;
     ++stats.blocks_planned;
@@ -537,7 +577,7 @@ struct GrblSim::State {
   SimAxes gc_pos{};  // the G-code parser's position (targets before rounding to steps)
 
   void step_time() {
-    const double t = now_s();
+    const double t = monotonic_now_s();
     double dt = t - last_step_s;
     last_step_s = t;
     if (dt > 0.05) dt = 0.05;  // the thread was descheduled: do not jump
@@ -566,15 +606,15 @@ struct GrblSim::State {
 
   // Booting: nothing is read, so whatever the host sends waits in the pty until the banner.
   void boot() {
-    const double until = now_s() + opt.boot_s;
-    while (!quit.load() && now_s() < until) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    const double until = monotonic_now_s() + opt.boot_s;
+    while (!quit.load() && monotonic_now_s() < until) std::this_thread::sleep_for(std::chrono::milliseconds(2));
     std::lock_guard<std::mutex> lk(mu);
     welcome();
   }
 
   void loop() {
     if (opt.boot_s > 0) boot();
-    last_step_s = now_s();
+    last_step_s = monotonic_now_s();
     std::array<char, 512> buf;
     while (!quit.load()) {
       int fd = -1;

@@ -183,8 +183,24 @@ SimCamera::~SimCamera() {
 Result<void> SimCamera::build_static() {
   width_ = spec_.camera.width_px;
   height_ = spec_.camera.height_px;
-  const auto n_px = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
+  if (auto ok = paint_static_layer(); !ok) return ok;
+  build_optics();
+  build_noise();
+  rng_state_ = options_.seed ^ 0x51CA3E5ull;
 
+  frame_.width = width_;
+  frame_.height = height_;
+  frame_.bgr.resize(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_) * 3);
+  tj_ = tjInitCompress();
+  if (tj_ == nullptr) return fail("sim camera: turbojpeg compressor: " + std::string(tjGetErrorStr()));
+  tj_capacity_ = tjBufSize(width_, height_, TJSAMP_420);
+  tj_buffer_ = tjAlloc(static_cast<int>(tj_capacity_));
+  if (tj_buffer_ == nullptr) return fail("sim camera: out of memory for the JPEG buffer");
+  return {};
+}
+
+Result<void> SimCamera::paint_static_layer() {
+  const auto n_px = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
   // Back to front as render_scene: background, frame bars, pulleys; the fixed landmarks too,
   // although render_scene draws them over the cables: the occluder mask puts them back on top.
   detail::Canvas canvas{width_, height_, {}};
@@ -230,7 +246,10 @@ Result<void> SimCamera::build_static() {
   Image developed;
   detail::develop(canvas, quiet, 0, developed);
   base_ = std::move(developed.bgr);
+  return {};
+}
 
+void SimCamera::build_optics() {
   // develop()'s gains as formulas, for the pixels redrawn per frame.
   const double a = deg_to_rad(spec_.light_gradient_angle_deg);
   optics_.gain = spec_.light_gain;
@@ -260,7 +279,10 @@ Result<void> SimCamera::build_static() {
     for (int i = 0; i < k * k; ++i) sum += kc.bgr[static_cast<std::size_t>(3 * i)];
     for (int i = 0; i < k * k; ++i) motion_[static_cast<std::size_t>(i)] = static_cast<float>(kc.bgr[static_cast<std::size_t>(3 * i)] / sum);
   }
+}
 
+void SimCamera::build_noise() {
+  const auto n_px = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
   // Sensor noise: normal samples quantised to 1/16 sigma (+-7.9 sigma), and per 8-bit value
   // the noisy value for each sample, so a frame's noise is one table look-up per byte.
   noisy_ = spec_.read_noise_dn > 0 || spec_.shot_noise_dn > 0;
@@ -281,17 +303,6 @@ Result<void> SimCamera::build_static() {
       for (int q = 0; q < 256; ++q) noise_lut_[static_cast<std::size_t>(v * 256 + q)] = to_u8(v + (q - 128) / 16.0 * sigma);
     }
   }
-  rng_state_ = options_.seed ^ 0x51CA3E5ull;
-
-  frame_.width = width_;
-  frame_.height = height_;
-  frame_.bgr.resize(n_px * 3);
-  tj_ = tjInitCompress();
-  if (tj_ == nullptr) return fail("sim camera: turbojpeg compressor: " + std::string(tjGetErrorStr()));
-  tj_capacity_ = tjBufSize(width_, height_, TJSAMP_420);
-  tj_buffer_ = tjAlloc(static_cast<int>(tj_capacity_));
-  if (tj_buffer_ == nullptr) return fail("sim camera: out of memory for the JPEG buffer");
-  return {};
 }
 
 Result<void> SimCamera::render(const Eigen::Vector2d& effector_mm) {
@@ -380,79 +391,95 @@ void SimCamera::draw_cables_developed(int skip_x0, int skip_y0, int skip_x1, int
   }
 }
 
-Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm) {
+Result<SimCamera::Window> SimCamera::effector_window(const Eigen::Vector2d& effector_mm) {
   const double z = spec_.effector_plane_offset_mm;
   // The platform's outline bounds everything it and the landmark change (the landmark is smaller).
   rectangle(effector_mm, spec_.platform_size_mm, spec_.platform_size_mm, z, world_);
-  if (auto ok = project_outline(camera_, world_, outline_); !ok) return ok;
+  if (auto ok = project_outline(camera_, world_, outline_); !ok) return std::unexpected(ok.error());
   double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
   for (const auto& p : outline_) {
     minx = std::min(minx, p.x()), maxx = std::max(maxx, p.x());
     miny = std::min(miny, p.y()), maxy = std::max(maxy, p.y());
   }
   rectangle(effector_mm, spec_.effector_size_mm, spec_.effector_size_mm, z, world_);
-  if (auto ok = project_outline(camera_, world_, outline_); !ok) return ok;
+  if (auto ok = project_outline(camera_, world_, outline_); !ok) return std::unexpected(ok.error());
   for (const auto& p : outline_) {
     minx = std::min(minx, p.x()), maxx = std::max(maxx, p.x());
     miny = std::min(miny, p.y()), maxy = std::max(maxy, p.y());
   }
   const int kg = static_cast<int>(gauss_.size()) / 2, km = motion_size_ / 2;
   const int spread = kg + km + 1;  // how far the optics carry a change
-  // core: the pixels this frame changes; window: core plus what the blur reads around it.
-  const int cx0 = std::max(0, static_cast<int>(std::floor(minx)) - spread - 1);
-  const int cy0 = std::max(0, static_cast<int>(std::floor(miny)) - spread - 1);
-  const int cx1 = std::min(width_, static_cast<int>(std::ceil(maxx)) + spread + 2);
-  const int cy1 = std::min(height_, static_cast<int>(std::ceil(maxy)) + spread + 2);
-  const int wx0 = std::max(0, cx0 - spread), wy0 = std::max(0, cy0 - spread);
-  const int wx1 = std::min(width_, cx1 + spread), wy1 = std::min(height_, cy1 + spread);
-  const int ww = wx1 - wx0, wh = wy1 - wy0;
-  draw_cables_developed(cx0, cy0, cx1, cy1);
+  Window w;
+  w.cx0 = std::max(0, static_cast<int>(std::floor(minx)) - spread - 1);
+  w.cy0 = std::max(0, static_cast<int>(std::floor(miny)) - spread - 1);
+  w.cx1 = std::min(width_, static_cast<int>(std::ceil(maxx)) + spread + 2);
+  w.cy1 = std::min(height_, static_cast<int>(std::ceil(maxy)) + spread + 2);
+  w.wx0 = std::max(0, w.cx0 - spread), w.wy0 = std::max(0, w.cy0 - spread);
+  w.wx1 = std::min(width_, w.cx1 + spread), w.wy1 = std::min(height_, w.cy1 + spread);
+  return w;
+}
 
+Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm) {
+  auto win = effector_window(effector_mm);
+  if (!win) return std::unexpected(win.error());
+  const Window& w = *win;
+  const int ww = w.ww(), wh = w.wh();
+  draw_cables_developed(w.cx0, w.cy0, w.cx1, w.cy1);
   window_.resize(static_cast<std::size_t>(ww) * wh * 3);
   for (int y = 0; y < wh; ++y) {
     std::memcpy(window_.data() + static_cast<std::size_t>(y) * ww * 3,
-                static_linear_.data() + (static_cast<std::size_t>(wy0 + y) * width_ + wx0) * 3,
+                static_linear_.data() + (static_cast<std::size_t>(w.wy0 + y) * width_ + w.wx0) * 3,
                 static_cast<std::size_t>(ww) * 3 * sizeof(float));
   }
-  auto at = [&](int x, int y) { return window_.data() + (static_cast<std::size_t>(y - wy0) * ww + (x - wx0)) * 3; };
   // Back to front as render_scene, in linear light: cables, platform, effector landmark.
-  if (spec_.draw_cables) {
-    const int pieces = static_cast<int>(cable_.size() / 4) - 1;
-    std::array<Eigen::Vector2d, 25> px{};
-    std::array<double, 25> hw{};
-    const float cb = static_cast<float>(spec_.cable_colour.b), cg = static_cast<float>(spec_.cable_colour.g),
-                cr = static_cast<float>(spec_.cable_colour.r);
-    for (int i = 0; i < 4; ++i) {
-      const int m = std::min(pieces + 1, 25);
-      for (int k = 0; k < m; ++k) {
-        px[static_cast<std::size_t>(k)] = cable_[static_cast<std::size_t>(i * (pieces + 1) + k)].px;
-        hw[static_cast<std::size_t>(k)] = cable_[static_cast<std::size_t>(i * (pieces + 1) + k)].half_width_px;
-      }
-      for_cable_pixels(std::span(px.data(), static_cast<std::size_t>(m)), std::span(hw.data(), static_cast<std::size_t>(m)),
-                       1.0, wx0, wy0, wx1, wy1, [&](int x, int y, double dist, double half, const Eigen::Vector2d&) {
-                         const float a = static_cast<float>(box_profile(dist, half) *
-                                                            (1.0 - occluder_[static_cast<std::size_t>(y) * width_ + x] / 255.0));
-                         if (a <= 0.0f) return;
-                         float* p = at(x, y);
-                         p[0] += a * (cb - p[0]);
-                         p[1] += a * (cg - p[1]);
-                         p[2] += a * (cr - p[2]);
-                       });
+  draw_window_cables(w);
+  if (auto ok = fill_window_effector(w, effector_mm); !ok) return ok;
+  develop_window(w);
+  quantise_window(w);
+  return {};
+}
+
+void SimCamera::draw_window_cables(const Window& w) {
+  if (!spec_.draw_cables) return;
+  const int pieces = static_cast<int>(cable_.size() / 4) - 1;
+  std::array<Eigen::Vector2d, 25> px{};
+  std::array<double, 25> hw{};
+  const float cb = static_cast<float>(spec_.cable_colour.b), cg = static_cast<float>(spec_.cable_colour.g),
+              cr = static_cast<float>(spec_.cable_colour.r);
+  for (int i = 0; i < 4; ++i) {
+    const int m = std::min(pieces + 1, 25);
+    for (int k = 0; k < m; ++k) {
+      px[static_cast<std::size_t>(k)] = cable_[static_cast<std::size_t>(i * (pieces + 1) + k)].px;
+      hw[static_cast<std::size_t>(k)] = cable_[static_cast<std::size_t>(i * (pieces + 1) + k)].half_width_px;
     }
+    for_cable_pixels(std::span(px.data(), static_cast<std::size_t>(m)), std::span(hw.data(), static_cast<std::size_t>(m)),
+                     1.0, w.wx0, w.wy0, w.wx1, w.wy1, [&](int x, int y, double dist, double half, const Eigen::Vector2d&) {
+                       const float a = static_cast<float>(box_profile(dist, half) *
+                                                          (1.0 - occluder_[static_cast<std::size_t>(y) * width_ + x] / 255.0));
+                       if (a <= 0.0f) return;
+                       float* p = window_at(w, x, y);
+                       p[0] += a * (cb - p[0]);
+                       p[1] += a * (cg - p[1]);
+                       p[2] += a * (cr - p[2]);
+                     });
   }
+}
+
+Result<void> SimCamera::fill_window_effector(const Window& w, const Eigen::Vector2d& effector_mm) {
+  const double z = spec_.effector_plane_offset_mm;
   auto fill = [&](const Bgr& colour, bool under_fixed) {
     raster_.rasterize(outline_, width_, height_);
     const float cb = static_cast<float>(colour.b), cg = static_cast<float>(colour.g), cr = static_cast<float>(colour.r);
     for (int r = 0; r < raster_.rows(); ++r) {
       const int y = raster_.y0() + r;
-      if (y < wy0 || y >= wy1) continue;
+      if (y < w.wy0 || y >= w.wy1) continue;
       for (int c = 0; c < raster_.cols(); ++c) {
         const int x = raster_.x0() + c;
-        if (x < wx0 || x >= wx1) continue;
+        if (x < w.wx0 || x >= w.wx1) continue;
         float a = static_cast<float>(raster_.at(c, r));
         if (under_fixed) a *= 1.0f - occluder_[static_cast<std::size_t>(y) * width_ + x] / 255.0f;
         if (a <= 0.0f) continue;
-        float* p = at(x, y);
+        float* p = window_at(w, x, y);
         p[0] += a * (cb - p[0]);
         p[1] += a * (cg - p[1]);
         p[2] += a * (cr - p[2]);
@@ -465,13 +492,18 @@ Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm)
   rectangle(effector_mm, spec_.effector_size_mm, spec_.effector_size_mm, z, world_);
   if (auto ok = project_outline(camera_, world_, outline_); !ok) return ok;
   fill(spec_.landmark_colour, false);
+  return {};
+}
 
+void SimCamera::develop_window(const Window& w) {
+  const int ww = w.ww(), wh = w.wh();
+  const int kg = static_cast<int>(gauss_.size()) / 2, km = motion_size_ / 2;
   // develop() on the window: light, defocus, motion blur, vignetting (same order).
   if (optics_.gain != 1.0 || optics_.gradient != 0.0) {
-    for (int y = wy0; y < wy1; ++y) {
-      for (int x = wx0; x < wx1; ++x) {
+    for (int y = w.wy0; y < w.wy1; ++y) {
+      for (int x = w.wx0; x < w.wx1; ++x) {
         const float g = static_cast<float>(optics_.light(x, y));
-        float* p = at(x, y);
+        float* p = window_at(w, x, y);
         p[0] *= g, p[1] *= g, p[2] *= g;
       }
     }
@@ -484,10 +516,10 @@ Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm)
       for (int x = 0; x < ww; ++x) {
         float acc[3] = {0, 0, 0};
         for (int k = -kg; k <= kg; ++k) {
-          const int xx = reflect101(wx0 + x + k, width_) - wx0;
+          const int xx = reflect101(w.wx0 + x + k, width_) - w.wx0;
           const float* p = window_.data() + (static_cast<std::size_t>(y) * ww + std::clamp(xx, 0, ww - 1)) * 3;
-          const float w = gauss_[static_cast<std::size_t>(k + kg)];
-          acc[0] += w * p[0], acc[1] += w * p[1], acc[2] += w * p[2];
+          const float kw = gauss_[static_cast<std::size_t>(k + kg)];
+          acc[0] += kw * p[0], acc[1] += kw * p[1], acc[2] += kw * p[2];
         }
         float* o = blur_tmp_.data() + (static_cast<std::size_t>(y) * ww + x) * 3;
         o[0] = acc[0], o[1] = acc[1], o[2] = acc[2];
@@ -497,10 +529,10 @@ Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm)
       for (int x = 0; x < ww; ++x) {
         float acc[3] = {0, 0, 0};
         for (int k = -kg; k <= kg; ++k) {
-          const int yy = reflect101(wy0 + y + k, height_) - wy0;
+          const int yy = reflect101(w.wy0 + y + k, height_) - w.wy0;
           const float* p = blur_tmp_.data() + (static_cast<std::size_t>(std::clamp(yy, 0, wh - 1)) * ww + x) * 3;
-          const float w = gauss_[static_cast<std::size_t>(k + kg)];
-          acc[0] += w * p[0], acc[1] += w * p[1], acc[2] += w * p[2];
+          const float kw = gauss_[static_cast<std::size_t>(k + kg)];
+          acc[0] += kw * p[0], acc[1] += kw * p[1], acc[2] += kw * p[2];
         }
         float* o = window_.data() + (static_cast<std::size_t>(y) * ww + x) * 3;
         o[0] = acc[0], o[1] = acc[1], o[2] = acc[2];
@@ -513,13 +545,13 @@ Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm)
       for (int x = 0; x < ww; ++x) {
         float acc[3] = {0, 0, 0};
         for (int j = 0; j < motion_size_; ++j) {
-          const int yy = std::clamp(reflect101(wy0 + y + j - km, height_) - wy0, 0, wh - 1);
+          const int yy = std::clamp(reflect101(w.wy0 + y + j - km, height_) - w.wy0, 0, wh - 1);
           for (int i = 0; i < motion_size_; ++i) {
-            const float w = motion_[static_cast<std::size_t>(j * motion_size_ + i)];
-            if (w == 0.0f) continue;
-            const int xx = std::clamp(reflect101(wx0 + x + i - km, width_) - wx0, 0, ww - 1);
+            const float kw = motion_[static_cast<std::size_t>(j * motion_size_ + i)];
+            if (kw == 0.0f) continue;
+            const int xx = std::clamp(reflect101(w.wx0 + x + i - km, width_) - w.wx0, 0, ww - 1);
             const float* p = blur_tmp_.data() + (static_cast<std::size_t>(yy) * ww + xx) * 3;
-            acc[0] += w * p[0], acc[1] += w * p[1], acc[2] += w * p[2];
+            acc[0] += kw * p[0], acc[1] += kw * p[1], acc[2] += kw * p[2];
           }
         }
         float* o = window_.data() + (static_cast<std::size_t>(y) * ww + x) * 3;
@@ -527,11 +559,14 @@ Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm)
       }
     }
   }
+}
+
+void SimCamera::quantise_window(const Window& w) {
   // Vignetting, quantisation (as convertTo: round to nearest, saturate) and noise, core only.
-  for (int y = cy0; y < cy1; ++y) {
-    for (int x = cx0; x < cx1; ++x) {
+  for (int y = w.cy0; y < w.cy1; ++y) {
+    for (int x = w.cx0; x < w.cx1; ++x) {
       const float g = optics_.vignetting > 0 ? static_cast<float>(optics_.vignette(x, y)) : 1.0f;
-      const float* p = at(x, y);
+      const float* p = window_at(w, x, y);
       const std::size_t o = (static_cast<std::size_t>(y) * width_ + x) * 3;
       for (int c = 0; c < 3; ++c) {
         const std::uint8_t v = cv::saturate_cast<std::uint8_t>(p[c] * g);
@@ -539,7 +574,6 @@ Result<void> SimCamera::draw_effector_window(const Eigen::Vector2d& effector_mm)
       }
     }
   }
-  return {};
 }
 
 Result<void> SimCamera::render_jpeg(const Eigen::Vector2d& effector_mm, std::vector<std::uint8_t>& jpeg) {

@@ -72,8 +72,29 @@ class SimCamera {
  private:
   SimCamera(SceneSpec spec, SimCameraOptions options, CameraModel camera);
   Result<void> build_static();
+  /// The static layer (background, frame bars, pulleys, fixed landmarks), linear and developed.
+  Result<void> paint_static_layer();
+  /// develop()'s light, vignetting and blur kernels, for the pixels redrawn per frame.
+  void build_optics();
+  /// The sensor-noise samples and look-up table.
+  void build_noise();
   void draw_cables_developed(int skip_x0, int skip_y0, int skip_x1, int skip_y1);
   Result<void> draw_effector_window(const Eigen::Vector2d& effector_mm);
+  /// The pixels one effector frame changes (core) and what the blur reads around them (window).
+  struct Window {
+    int cx0, cy0, cx1, cy1;  ///< core
+    int wx0, wy0, wx1, wy1;  ///< window
+    int ww() const { return wx1 - wx0; }
+    int wh() const { return wy1 - wy0; }
+  };
+  Result<Window> effector_window(const Eigen::Vector2d& effector_mm);
+  float* window_at(const Window& w, int x, int y) {
+    return window_.data() + (static_cast<std::size_t>(y - w.wy0) * w.ww() + (x - w.wx0)) * 3;
+  }
+  void draw_window_cables(const Window& w);
+  Result<void> fill_window_effector(const Window& w, const Eigen::Vector2d& effector_mm);
+  void develop_window(const Window& w);
+  void quantise_window(const Window& w);
 
   /// Light and vignetting gains of develop(), as constants of a per-pixel formula.
   struct Optics {
