@@ -46,9 +46,9 @@ void add_sim_controller_command(CLI::App& app, Context& ctx) {
       if (a->rx_buffer < 64 || a->rx_buffer > 65536) throw UsageError("--rx-buffer must be 64..65536");
       sb.rx_buffer_bytes = a->rx_buffer;
     }
-    GrblSimOptions o = grbl_sim_options(sb, &*model, &cfg.board);
+    sim::GrblSimOptions o = sim::grbl_sim_options(sb, &*model, &cfg.board);
     o.seed = cfg.sim.seed;
-    auto sim = GrblSim::start(o);
+    auto sim = sim::GrblSim::start(o);
     if (!sim) throw std::runtime_error(sim.error().message);
     g_quit = false;
     auto old_int = std::signal(SIGINT, on_controller_signal);

@@ -62,7 +62,7 @@ Result<std::unique_ptr<io::FrameSource>> open_source(Daemon::Impl& d) {
 }  // namespace
 
 Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
-  const SimSteps board = d.sim_board->position_steps();
+  const sim::SimSteps board = d.sim_board->position_steps();
   MotorSteps steps{};
   for (int i = 0; i < kCables; ++i) {
     const char letter = d.cfg.board.axis_letters[static_cast<std::size_t>(i)];
@@ -70,7 +70,7 @@ Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
   }
   // The camera thread is the only caller: the previous pose is the best first guess.
   static thread_local Eigen::Vector2d guess = d.sim_robot->truth().home_mm();
-  const SimRobotPose p = d.sim_robot->pose_for_steps(steps, guess);
+  const sim::SimRobotPose p = d.sim_robot->pose_for_steps(steps, guess);
   guess = p.pose_mm;
   return p.pose_mm;
 }
@@ -111,12 +111,12 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
 
   BoardConfig board = cfg.board;
   if (board.port == "sim") {
-    auto robot = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+    auto robot = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
     if (!robot) return fail("simulated robot: " + robot.error().message);
-    d->sim_robot = std::make_unique<SimRobot>(std::move(*robot));
-    GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);
+    d->sim_robot = std::make_unique<sim::SimRobot>(std::move(*robot));
+    sim::GrblSimOptions so = sim::grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);
     so.seed = cfg.sim.seed;
-    auto sim = GrblSim::start(so);
+    auto sim = sim::GrblSim::start(so);
     if (!sim) return fail("simulated board: " + sim.error().message);
     d->sim_board = std::move(*sim);
     board.port = d->sim_board->port_path();

@@ -22,10 +22,12 @@
 #include "cdpr/vision/detector.hpp"
 
 namespace cdpr {
-class GrblSim;
 class GrblLink;
-class SimRobot;
 }  // namespace cdpr
+namespace cdpr::sim {
+class GrblSim;
+class SimRobot;
+}  // namespace cdpr::sim
 
 namespace cdpr::runtime {
 
@@ -63,8 +65,8 @@ struct Daemon::Impl {
   std::optional<RobotModel> model;
 
   // Simulated robot (board.port: sim).
-  std::unique_ptr<GrblSim> sim_board;
-  std::unique_ptr<SimRobot> sim_robot;
+  std::unique_ptr<sim::GrblSim> sim_board;
+  std::unique_ptr<sim::SimRobot> sim_robot;
 
   // Hardware and bus.
   std::unique_ptr<GrblLink> link;

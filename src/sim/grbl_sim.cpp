@@ -21,7 +21,7 @@
 #include "cdpr/sim/pty.hpp"
 #include "cdpr/sim/sim_options.hpp"
 
-namespace cdpr {
+namespace cdpr::sim {
 
 namespace {
 
@@ -746,4 +746,4 @@ void GrblSim::fail_gcode_line(std::uint64_t nth, int code) {
   s_->fail_code = code;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-namespace cdpr {
+namespace cdpr::sim {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -146,4 +146,4 @@ void SimMotion::set_position_steps(const SimSteps& s) {
   planned_end_ = s;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

@@ -8,7 +8,7 @@
 #include <termios.h>
 #include <unistd.h>
 
-namespace cdpr {
+namespace cdpr::sim {
 
 Pty::~Pty() { close(); }
 
@@ -52,4 +52,4 @@ void Pty::close() {
   master_ = slave_ = -1;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

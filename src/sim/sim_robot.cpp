@@ -4,7 +4,7 @@
 
 #include <Eigen/Dense>
 
-namespace cdpr {
+namespace cdpr::sim {
 
 Result<SimRobot> SimRobot::create(const RobotConfig& nominal_robot, const DrivesConfig& nominal_drives,
                                   const SimConfig& sim) {
@@ -86,4 +86,4 @@ SimRobotPose SimRobot::pose_for_steps(const MotorSteps& steps, const Eigen::Vect
   return out;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

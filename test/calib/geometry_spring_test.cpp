@@ -17,7 +17,7 @@ namespace {
 
 // Per planned pose: hanging (lower cables paid out `pay_mm`, known slack) and pulled (lower
 // cables wound in `pull_mm`, states unknown); camera = true pose + N(0, 0.017) (5 frames of 0.03).
-std::vector<CalibrationSample> sim_samples(const SimRobot& sim, const Config& cfg, double pay_mm, double pull_mm,
+std::vector<CalibrationSample> sim_samples(const sim::SimRobot& sim, const Config& cfg, double pay_mm, double pull_mm,
                                            bool hanging, std::uint32_t seed) {
   const RobotModel& m = sim.nominal();
   auto poses = plan_calibration_poses(m, cfg.calibration, 30, false);
@@ -43,7 +43,7 @@ std::vector<CalibrationSample> sim_samples(const SimRobot& sim, const Config& cf
   return out;
 }
 
-double worst_landing_mm(const SimRobot& sim, const RobotModel& model) {
+double worst_landing_mm(const sim::SimRobot& sim, const RobotModel& model) {
   double worst = 0;
   for (double x = 200; x <= 740; x += 90) {
     for (double y = 200; y <= 700; y += 100) {
@@ -57,7 +57,7 @@ double worst_landing_mm(const SimRobot& sim, const RobotModel& model) {
 TEST(GeometrySpring, HangingSamplesRecoverTheSimulatedTruth) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   ASSERT_EQ(cfg.calibration.cable_model, "spring");
-  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  const sim::SimRobot sim = *sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   for (std::uint32_t seed : {1u, 2u}) {
     const auto samples = sim_samples(sim, cfg, 20, 5, true, seed);
     auto fit = calibrate_geometry(sim.nominal().robot(), sim.nominal().drives(), cfg.calibration, samples);
@@ -77,7 +77,7 @@ TEST(GeometrySpring, HangingSamplesRecoverTheSimulatedTruth) {
 
 TEST(GeometrySpring, TheRigidModelOnTheSameRowsIsMillimetresOff) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  const sim::SimRobot sim = *sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   CalibrationConfig rigid = cfg.calibration;
   rigid.cable_model = "rigid";
   rigid.cable_sigma_mm = 0.05;
@@ -90,7 +90,7 @@ TEST(GeometrySpring, TheRigidModelOnTheSameRowsIsMillimetresOff) {
 
 TEST(GeometrySpring, WithoutHangingSamplesTheHingeStallsOrTheLowerCablesAreUnseen) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  const sim::SimRobot sim = *sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   // Only the model's own lengths: started millimetres off, the hinge calls taut cables slack and
   // has no gradient to bring them back (measured: lower cables slack everywhere, rank deficient).
   auto plain = calibrate_geometry(sim.nominal().robot(), sim.nominal().drives(), cfg.calibration,
@@ -110,7 +110,7 @@ TEST(GeometrySpring, WithoutHangingSamplesTheHingeStallsOrTheLowerCablesAreUnsee
 
 TEST(GeometrySpring, NeedsTheCamera) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  const SimRobot sim = *SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  const sim::SimRobot sim = *sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   CalibrationConfig steps_only = cfg.calibration;
   steps_only.mode = "steps_only";
   auto r = calibrate_geometry(sim.nominal().robot(), sim.nominal().drives(), steps_only,

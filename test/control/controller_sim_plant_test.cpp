@@ -24,7 +24,7 @@ struct Landing {
   double rms_mm = 0, max_mm = 0;
 };
 
-Landing landing(const SimRobot& sim, const RobotModel& model, double lo_x, double hi_x, double lo_y, double hi_y) {
+Landing landing(const sim::SimRobot& sim, const RobotModel& model, double lo_x, double hi_x, double lo_y, double hi_y) {
   Landing out;
   double sq = 0;
   int n = 0;
@@ -46,7 +46,7 @@ Landing landing(const SimRobot& sim, const RobotModel& model, double lo_x, doubl
 // the camera sees the true pose with 0.03 mm noise, 50 ms latency, 30 fps.
 struct SimRig {
   Config cfg;
-  SimRobot sim;
+  sim::SimRobot sim;
   double now = 0;
   test::BoardDouble board{&now};
   std::unique_ptr<Controller> ctl;
@@ -61,7 +61,7 @@ struct SimRig {
   Eigen::Vector2d last_pose_mm;
 
   explicit SimRig(Config c, std::uint32_t seed = 11)
-      : cfg(std::move(c)), sim(*SimRobot::create(cfg.robot, cfg.drives, cfg.sim)), cam(seed), last_pose_mm(sim.nominal().home_mm()) {
+      : cfg(std::move(c)), sim(*sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim)), cam(seed), last_pose_mm(sim.nominal().home_mm()) {
     ctl = std::make_unique<Controller>(controller_options(cfg), sim.nominal(), board, "", samples_csv());
     for (int k = 0; k < 4; ++k) board_steps_per_mm[static_cast<std::size_t>(k)] = sim.nominal().steps_per_mm(k);
   }
@@ -95,7 +95,7 @@ struct SimRig {
 };
 
 // Landing error of a circle commanded open loop through `model` (every 2 degrees).
-Landing circle_landing(const SimRobot& sim, const RobotModel& model, const Eigen::Vector2d& c, double r) {
+Landing circle_landing(const sim::SimRobot& sim, const RobotModel& model, const Eigen::Vector2d& c, double r) {
   Landing out;
   double sq = 0;
   int n = 0;

@@ -5,7 +5,7 @@
 namespace cdpr::test {
 namespace {
 
-bool board_comes_to_rest(GrblSim& sim) {
+bool board_comes_to_rest(sim::GrblSim& sim) {
   for (int i = 0; i < 400; ++i) {
     if (!sim.moving()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -168,9 +168,9 @@ TEST(GrblFaults, EmergencyStopResetsAtOnceAndLatchesUntilCleared) {
 TEST(GrblStartup, ThreeAxisBoardIsRefused) {
   Config cfg = fast_config();
   RobotModel m = model_of(cfg);
-  GrblSimOptions o = sim_options(cfg, m, true);
+  sim::GrblSimOptions o = sim_options(cfg, m, true);
   o.axes = 3;
-  auto sim = GrblSim::start(o);
+  auto sim = sim::GrblSim::start(o);
   ASSERT_TRUE(sim);
   cfg.board.port = (*sim)->port_path();
   auto link = GrblLink::connect(cfg.board, cfg.control);
@@ -185,7 +185,7 @@ TEST(GrblStartup, MissingPortAndSilentBoardFailWithAReason) {
   ASSERT_FALSE(a);
   EXPECT_NE(a.error().message.find("cannot open"), std::string::npos);
   RobotModel m = model_of(cfg);
-  auto sim = GrblSim::start(sim_options(cfg, m, false));
+  auto sim = sim::GrblSim::start(sim_options(cfg, m, false));
   ASSERT_TRUE(sim);
   (*sim)->set_silent(true);
   cfg.board.port = (*sim)->port_path();
@@ -213,7 +213,7 @@ TEST(GrblStartup, AlarmAtStartIsUnlockedOnlyWhenAsked) {
   for (bool unlock : {false, true}) {
     Config cfg = fast_config();
     RobotModel m = model_of(cfg);
-    auto sim = GrblSim::start(sim_options(cfg, m, false));
+    auto sim = sim::GrblSim::start(sim_options(cfg, m, false));
     ASSERT_TRUE(sim);
     (*sim)->trigger_alarm(1);
     cfg.board.port = (*sim)->port_path();
@@ -231,9 +231,9 @@ TEST(GrblStartup, BoardStillBootingGivesTwoBannersAndStillConnects) {
   for (double boot_s : {0.05, 0.4, 1.2}) {
     Config cfg = fast_config();
     RobotModel m = model_of(cfg);
-    GrblSimOptions o = sim_options(cfg, m, false);
+    sim::GrblSimOptions o = sim_options(cfg, m, false);
     o.boot_s = boot_s;
-    auto sim = GrblSim::start(o);
+    auto sim = sim::GrblSim::start(o);
     ASSERT_TRUE(sim);
     cfg.board.port = (*sim)->port_path();
     auto link = GrblLink::connect(cfg.board, cfg.control);
@@ -252,10 +252,10 @@ TEST(GrblStartup, BoardStillBootingGivesTwoBannersAndStillConnects) {
 TEST(GrblLinkStatus, WorkPositionPlusOffsetGivesMachinePosition) {
   Config cfg = fast_config();
   RobotModel m = model_of(cfg);
-  GrblSimOptions o = sim_options(cfg, m, false);
+  sim::GrblSimOptions o = sim_options(cfg, m, false);
   o.settings.emplace_back(10, 0);  // report WPos, WCO now and then
   o.work_offset_mm = {10, -20, 30, -40, 0, 0};
-  auto sim = GrblSim::start(o);
+  auto sim = sim::GrblSim::start(o);
   ASSERT_TRUE(sim);
   cfg.board.port = (*sim)->port_path();
   auto link = GrblLink::connect(cfg.board, cfg.control);

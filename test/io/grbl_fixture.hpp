@@ -43,25 +43,25 @@ inline Config fast_config() { return parse_config(kFastConfig, "fast.yaml"); }
 inline RobotModel model_of(const Config& c) { return *RobotModel::create(c.robot, c.drives); }
 
 /// Board options matching the config (settings preloaded), classic or grblHAL.
-inline GrblSimOptions sim_options(const Config& c, const RobotModel& m, bool classic) {
+inline sim::GrblSimOptions sim_options(const Config& c, const RobotModel& m, bool classic) {
   SimBoardConfig sb;
   sb.classic = classic;
-  return grbl_sim_options(sb, &m, &c.board);
+  return sim::grbl_sim_options(sb, &m, &c.board);
 }
 
 struct Rig {
   Config cfg;
   RobotModel model;
-  std::unique_ptr<GrblSim> sim;
+  std::unique_ptr<sim::GrblSim> sim;
   std::unique_ptr<GrblLink> link;
 };
 
 inline Rig make_rig(bool classic, double garbage_rate = 0.0) {
   Config cfg = fast_config();
   RobotModel model = model_of(cfg);
-  GrblSimOptions o = sim_options(cfg, model, classic);
+  sim::GrblSimOptions o = sim_options(cfg, model, classic);
   o.garbage_line_rate = garbage_rate;
-  auto sim = GrblSim::start(o);
+  auto sim = sim::GrblSim::start(o);
   EXPECT_TRUE(sim.has_value());
   cfg.board.port = (*sim)->port_path();
   auto link = GrblLink::connect(cfg.board, cfg.control);
@@ -77,7 +77,7 @@ inline Trajectory plan(const Rig& r, Result<Path> path) {
 }
 
 /// Calls f() on another thread once the board has planned `blocks` blocks.
-inline std::thread after_blocks(GrblSim& sim, std::uint64_t blocks, std::function<void()> f) {
+inline std::thread after_blocks(sim::GrblSim& sim, std::uint64_t blocks, std::function<void()> f) {
   return std::thread([&sim, blocks, f = std::move(f)] {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (sim.stats().blocks_planned < blocks && std::chrono::steady_clock::now() < deadline) {

@@ -44,7 +44,7 @@ TEST(GrblSettings, FactoryBoardIsFixedByWritingThroughTheLink) {
   const RobotModel m = model_of(cfg);
   SimBoardConfig sb;
   sb.preload_settings = false;
-  auto sim = GrblSim::start(grbl_sim_options(sb, &m, &cfg.board));
+  auto sim = sim::GrblSim::start(sim::grbl_sim_options(sb, &m, &cfg.board));
   ASSERT_TRUE(sim);
   cfg.board.port = (*sim)->port_path();
   auto link = GrblLink::connect(cfg.board, cfg.control);

@@ -43,7 +43,7 @@ TEST_P(Stream, EndsOnCommandedLengthsWithEveryLineAcknowledged) {
   // Flow control: peak in flight within the RX buffer, and the board never dropped a byte.
   EXPECT_LE(s.peak_bytes_in_flight, s.rx_buffer_bytes);
   EXPECT_GT(s.peak_bytes_in_flight, s.rx_buffer_bytes / 2);  // the buffer was actually used
-  const GrblSimStats b = r.sim->stats();
+  const sim::GrblSimStats b = r.sim->stats();
   EXPECT_EQ(b.rx_overflow_bytes, 0u);
   EXPECT_LE(b.peak_rx_used, b.rx_usable);
   EXPECT_EQ(b.oks, s.acks_ok);
@@ -53,7 +53,7 @@ TEST_P(Stream, EndsOnCommandedLengthsWithEveryLineAcknowledged) {
 
   // Position: the board's report and its step counters equal the commanded lengths within a step.
   ASSERT_TRUE(rep.track.reported_valid);
-  const SimSteps board_steps = r.sim->position_steps();
+  const sim::SimSteps board_steps = r.sim->position_steps();
   const CableLengths commanded = r.model.lengths_for_steps(traj.end_steps());
   for (int i = 0; i < 4; ++i) {
     const double spm = r.model.steps_per_mm(i);

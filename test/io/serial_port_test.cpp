@@ -26,7 +26,7 @@ std::string read_all(int fd) {
 }
 
 TEST(SerialPort, BytesGoBothWaysUnchanged) {
-  auto pty = Pty::open();
+  auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto port = SerialPort::open(pty->slave_path(), 115200);
   ASSERT_TRUE(port) << port.error().message;
@@ -47,7 +47,7 @@ TEST(SerialPort, BytesGoBothWaysUnchanged) {
 }
 
 TEST(SerialPort, ReadTimesOutWithZeroBytes) {
-  auto pty = Pty::open();
+  auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto port = SerialPort::open(pty->slave_path(), 115200);
   ASSERT_TRUE(port);
@@ -58,7 +58,7 @@ TEST(SerialPort, ReadTimesOutWithZeroBytes) {
 }
 
 TEST(SerialPort, ClosedMasterIsADisconnect) {
-  auto pty = Pty::open();
+  auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto port = SerialPort::open(pty->slave_path(), 115200);
   ASSERT_TRUE(port);
@@ -76,7 +76,7 @@ TEST(SerialPort, BadDeviceAndBaudAreClearErrors) {
   auto notty = SerialPort::open("/dev/null", 115200);
   ASSERT_FALSE(notty);
   EXPECT_NE(notty.error().message.find("not a serial port"), std::string::npos);
-  auto pty = Pty::open();
+  auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto baud = SerialPort::open(pty->slave_path(), 12345);
   ASSERT_FALSE(baud);

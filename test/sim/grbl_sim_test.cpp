@@ -83,11 +83,11 @@ class Host {
   std::string buf_;
 };
 
-std::unique_ptr<GrblSim> start(bool classic, std::vector<std::pair<int, double>> settings = {}) {
-  GrblSimOptions o;
+std::unique_ptr<sim::GrblSim> start(bool classic, std::vector<std::pair<int, double>> settings = {}) {
+  sim::GrblSimOptions o;
   o.classic = classic;
   o.settings = std::move(settings);
-  auto s = GrblSim::start(o);
+  auto s = sim::GrblSim::start(o);
   EXPECT_TRUE(s);
   return std::move(*s);
 }
@@ -104,7 +104,7 @@ std::vector<std::pair<int, double>> fast() {
   return v;
 }
 
-TEST(GrblSim, WelcomeInfoAndSettings) {
+TEST(sim::GrblSim, WelcomeInfoAndSettings) {
   for (bool classic : {true, false}) {
     auto sim = start(classic);
     Host h(sim->port_path());
@@ -134,7 +134,7 @@ TEST(GrblSim, WelcomeInfoAndSettings) {
   }
 }
 
-TEST(GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
+TEST(sim::GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
   auto sim = start(false, fast());
   Host h(sim->port_path());
   h.send("G90G21\n");
@@ -145,7 +145,7 @@ TEST(GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
   h.send("G4P0\n");
   EXPECT_EQ(h.reply().back(), "ok");
   EXPECT_FALSE(sim->moving());  // the G4 P0 ok means the planner ran empty
-  const SimSteps s = sim->position_steps();
+  const sim::SimSteps s = sim->position_steps();
   EXPECT_EQ(s[0], 1000);  // 10.004 mm * 100 = 1000.4 -> 1000 steps
   EXPECT_EQ(s[1], -501);
   EXPECT_EQ(s[2], 33);
@@ -153,7 +153,7 @@ TEST(GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
   EXPECT_NE(h.status().find("MPos:10.000,-5.010,0.330,2.000"), std::string::npos);
 }
 
-TEST(GrblSim, DollarCommandsWhileMovingAnswerError8) {
+TEST(sim::GrblSim, DollarCommandsWhileMovingAnswerError8) {
   auto sim = start(false);  // factory: 500 mm/min, slow
   Host h(sim->port_path());
   h.send("G1X20F500\n");
@@ -166,7 +166,7 @@ TEST(GrblSim, DollarCommandsWhileMovingAnswerError8) {
   EXPECT_EQ(h.reply().back(), "ok");  // $G is allowed any time
 }
 
-TEST(GrblSim, ResetDuringMotionRaisesAlarm3UntilUnlocked) {
+TEST(sim::GrblSim, ResetDuringMotionRaisesAlarm3UntilUnlocked) {
   auto sim = start(true);
   Host h(sim->port_path());
   h.send("G1X20F500\n");
@@ -186,7 +186,7 @@ TEST(GrblSim, ResetDuringMotionRaisesAlarm3UntilUnlocked) {
   EXPECT_NE(h.status().find("<Idle"), std::string::npos);
 }
 
-TEST(GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
+TEST(sim::GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
   auto sim = start(false);
   Host h(sim->port_path());
   h.send("G1X20F500\n");
@@ -195,7 +195,7 @@ TEST(GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
   h.send("!");
   const std::string st = h.status_until("Hold:0");
   ASSERT_NE(st.find("Hold:0"), std::string::npos) << st;
-  const SimSteps before = sim->position_steps();
+  const sim::SimSteps before = sim->position_steps();
   EXPECT_GT(before[0], 0);
   h.send("\x18");
   EXPECT_EQ(h.line(), "GrblHAL 1.1f ['$' or '$HELP' for help]");
@@ -203,7 +203,7 @@ TEST(GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
   EXPECT_EQ(sim->position_steps(), before);
 }
 
-TEST(GrblSim, FeedHoldAndResume) {
+TEST(sim::GrblSim, FeedHoldAndResume) {
   auto sim = start(false, fast());
   Host h(sim->port_path());
   h.send("G1X300F30000\n");
@@ -221,7 +221,7 @@ TEST(GrblSim, FeedHoldAndResume) {
   EXPECT_EQ(sim->position_steps()[0], 30000);
 }
 
-TEST(GrblSim, GrblHalErrorIsStickyUntilAnEmptyLineClassicIsNot) {
+TEST(sim::GrblSim, GrblHalErrorIsStickyUntilAnEmptyLineClassicIsNot) {
   for (bool classic : {false, true}) {
     auto sim = start(classic);
     Host h(sim->port_path());
@@ -236,7 +236,7 @@ TEST(GrblSim, GrblHalErrorIsStickyUntilAnEmptyLineClassicIsNot) {
   }
 }
 
-TEST(GrblSim, OverfilledRxBufferDropsAndCountsBytes) {
+TEST(sim::GrblSim, OverfilledRxBufferDropsAndCountsBytes) {
   auto sim = start(true);  // 127 usable bytes
   Host h(sim->port_path());
   h.send("G1X100F10\n");  // slow: the planner fills, lines wait in the RX buffer
@@ -244,13 +244,13 @@ TEST(GrblSim, OverfilledRxBufferDropsAndCountsBytes) {
   for (int i = 0; i < 40; ++i) burst += "G1X" + std::to_string(101 + i) + "F10\n";
   h.send(burst);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  const GrblSimStats st = sim->stats();
+  const sim::GrblSimStats st = sim->stats();
   EXPECT_EQ(st.rx_usable, 127u);
   EXPECT_EQ(st.peak_rx_used, 127u);
   EXPECT_GT(st.rx_overflow_bytes, 0u);
 }
 
-TEST(GrblSim, JogCancelStopsAndDiscardsTheJog) {
+TEST(sim::GrblSim, JogCancelStopsAndDiscardsTheJog) {
   auto sim = start(false);
   Host h(sim->port_path());
   h.send("$J=G91X50F600\n");
@@ -263,11 +263,11 @@ TEST(GrblSim, JogCancelStopsAndDiscardsTheJog) {
   EXPECT_LT(sim->position_steps()[0], 50 * 250);
 }
 
-TEST(GrblSim, WorkPositionWithOffsetWhenAsked) {
-  GrblSimOptions o;
+TEST(sim::GrblSim, WorkPositionWithOffsetWhenAsked) {
+  sim::GrblSimOptions o;
   o.settings = {{10, 0}};
   o.work_offset_mm = {1, 2, 3, 4, 0, 0};
-  auto sim = GrblSim::start(o);
+  auto sim = sim::GrblSim::start(o);
   ASSERT_TRUE(sim);
   Host h((*sim)->port_path());
   const std::string st = h.status();
@@ -275,7 +275,7 @@ TEST(GrblSim, WorkPositionWithOffsetWhenAsked) {
   EXPECT_NE(st.find("WCO:1.000,2.000,3.000,4.000"), std::string::npos) << st;
 }
 
-TEST(GrblSim, CriticalAlarmWaitsForReset) {
+TEST(sim::GrblSim, CriticalAlarmWaitsForReset) {
   auto sim = start(false);
   Host h(sim->port_path());
   sim->trigger_alarm(1);

@@ -13,31 +13,31 @@ const char* kBase = R"(robot:
   external_force_N: [0, 0]
 )";
 
-TEST(SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
+TEST(sim::SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
   const Config cfg = parse_config(kBase, "t.yaml");
-  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   const Eigen::Vector2d target(520.0, 380.0);
   const MotorSteps steps = sim->nominal().steps_for_pose(target);
-  const SimRobotPose p = sim->pose_for_steps(steps);
+  const sim::SimRobotPose p = sim->pose_for_steps(steps);
   EXPECT_TRUE(p.supported);
   EXPECT_NEAR((p.pose_mm - target).norm(), 0.0, 0.02);  // within a step's worth
 }
 
-TEST(SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
+TEST(sim::SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
   const Config cfg = parse_config(std::string(kBase) + R"(sim:
   true_geometry:
     anchor_offsets_mm: [[2, -1], [-3, 2], [1, 3], [-2, -2]]
     effective_diameter_mm: [70.2, 68.9, 69.9, 70.4]
     zero_length_error_mm: [0.5, -0.4, 0.3, -0.2]
 )", "t.yaml");
-  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   EXPECT_NEAR(sim->truth().robot().anchors_mm[1].x(), 937.0, 1e-12);
   EXPECT_NE(sim->truth().steps_per_mm(0), sim->nominal().steps_per_mm(0));
   const Eigen::Vector2d target(400.0, 600.0);
   const MotorSteps steps = sim->nominal().steps_for_pose(target);
-  const SimRobotPose p = sim->pose_for_steps(steps);
+  const sim::SimRobotPose p = sim->pose_for_steps(steps);
   const double err = (p.pose_mm - target).norm();
   EXPECT_GT(err, 0.5);   // the nominal model is wrong by millimetres ...
   EXPECT_LT(err, 30.0);  // ... not by a different robot
@@ -50,40 +50,40 @@ TEST(SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
   }
 }
 
-TEST(SimRobot, GravitySagsByForceOverStiffness) {
+TEST(sim::SimRobot, GravitySagsByForceOverStiffness) {
   const Config cfg = parse_config(R"(robot:
   anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
   external_force_N: [0, 10]
 sim:
   true_geometry: {cable_stiffness_N_per_mm: 100}
 )", "t.yaml");
-  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   const Eigen::Vector2d target(470.0, 450.0);
-  const SimRobotPose p = sim->pose_for_steps(sim->nominal().steps_for_pose(target));
+  const sim::SimRobotPose p = sim->pose_for_steps(sim->nominal().steps_for_pose(target));
   EXPECT_TRUE(p.supported);
   EXPECT_GT(p.pose_mm.y(), target.y());         // pulled down
   EXPECT_LT(p.pose_mm.y() - target.y(), 0.5);   // by about F/k spread over the cables
   EXPECT_NEAR(p.pose_mm.x(), target.x(), 0.05);
 }
 
-TEST(SimRobot, CablePaidOutTooFarGoesSlack) {
+TEST(sim::SimRobot, CablePaidOutTooFarGoesSlack) {
   const Config cfg = parse_config(kBase, "t.yaml");
-  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   const Eigen::Vector2d target(470.0, 450.0);
   MotorSteps steps = sim->nominal().steps_for_pose(target);
   steps[2] += static_cast<std::int64_t>(5.0 * sim->nominal().steps_per_mm(2));  // 5 mm extra on cable 3
-  const SimRobotPose p = sim->pose_for_steps(steps);
+  const sim::SimRobotPose p = sim->pose_for_steps(steps);
   EXPECT_GT(p.slack_mm[2], 1.0);
   EXPECT_EQ(p.tension_N[2], 0.0);
   EXPECT_LE(p.taut_cables, 3);
   EXPECT_NEAR((p.pose_mm - target).norm(), 0.0, 0.05);  // the other three still place the platform
 }
 
-TEST(SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
+TEST(sim::SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
-  auto sim = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
   double max_offset = 0;
   for (int i = 0; i < 4; ++i) {

@@ -63,7 +63,7 @@ TEST(UvcDaemon, MeasuresTheRobotOnTheEmulatedCameraAndSurvivesAnUnplug) {
   cfg.capture.source = "v4l2";
   cfg.capture.device = fake_uvc::Config{}.path;
   cfg.capture.reopen_initial_s = 0.2;
-  auto robot = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  auto robot = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(robot);
   auto scene = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   ASSERT_TRUE(scene) << scene.error().message;
@@ -143,9 +143,9 @@ struct ClosedLoop {
   ClosedLoop() {
     auto model = RobotModel::create(cfg.robot, cfg.drives);
     if (!robot || !model) return;
-    GrblSimOptions so = grbl_sim_options(cfg.sim.board, &*model, &cfg.board);
+    sim::GrblSimOptions so = sim::grbl_sim_options(cfg.sim.board, &*model, &cfg.board);
     so.seed = cfg.sim.seed;
-    auto b = GrblSim::start(so);
+    auto b = sim::GrblSim::start(so);
     auto s = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
     if (!b || !s) return;
     board = std::move(*b);
@@ -156,7 +156,7 @@ struct ClosedLoop {
     fc.frames = [this, guess = robot->truth().home_mm(), jpeg = std::vector<std::uint8_t>()](
                     const fake_uvc::FrameRequest& req, std::span<std::uint8_t> out) mutable -> std::size_t {
       // The daemon's capture thread: the previous pose is the best first guess for the next.
-      const SimSteps axes = board->position_steps();
+      const sim::SimSteps axes = board->position_steps();
       MotorSteps steps{};
       for (std::size_t i = 0; i < steps.size(); ++i) {
         steps[i] = axes[kGrblAxisLetters.find(cfg.board.axis_letters[i])];
@@ -188,8 +188,8 @@ struct ClosedLoop {
   }
 
   Config cfg = closed_loop_config();
-  Result<SimRobot> robot = SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
-  std::unique_ptr<GrblSim> board;
+  Result<sim::SimRobot> robot = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  std::unique_ptr<sim::GrblSim> board;
   std::unique_ptr<sim::SimCamera> scene;
   std::unique_ptr<fake_uvc::FakeUvc> cam;
   std::unique_ptr<runtime::Daemon> daemon;

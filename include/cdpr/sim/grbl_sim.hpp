@@ -25,10 +25,12 @@
 #include "cdpr/sim/grbl_sim_motion.hpp"
 
 namespace cdpr {
-
 class RobotModel;
 struct BoardConfig;
 struct SimBoardConfig;
+}  // namespace cdpr
+
+namespace cdpr::sim {
 
 struct GrblSimOptions {
   bool classic = false;
@@ -92,4 +94,4 @@ class GrblSim {
   std::string port_path_;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

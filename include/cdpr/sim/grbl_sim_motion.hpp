@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace cdpr {
+namespace cdpr::sim {
 
 inline constexpr int kSimMaxAxes = 6;
 using SimAxes = std::array<double, kSimMaxAxes>;
@@ -87,4 +87,4 @@ class SimMotion {
   SimAxes peak_accel_{};
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

@@ -8,7 +8,7 @@
 
 #include "cdpr/core/result.hpp"
 
-namespace cdpr {
+namespace cdpr::sim {
 
 class Pty {
  public:
@@ -33,4 +33,4 @@ class Pty {
   std::string slave_path_;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::sim

@@ -15,7 +15,7 @@
 #include "cdpr/robot/robot_options.hpp"
 #include "cdpr/sim/sim_options.hpp"
 
-namespace cdpr {
+namespace cdpr::sim {
 
 struct SimRobotPose {
   Eigen::Vector2d pose_mm = Eigen::Vector2d::Zero();
@@ -51,4 +51,4 @@ class SimRobot {
   Eigen::Vector2d force_N_;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::sim
