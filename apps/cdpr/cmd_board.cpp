@@ -41,7 +41,7 @@ struct BoardArgs {
 struct Session {
   Config cfg;
   RobotModel model;
-  std::unique_ptr<GrblLink> link;
+  std::unique_ptr<io::GrblLink> link;
 };
 
 Session open_session(const BoardArgs& a) {
@@ -54,7 +54,7 @@ Session open_session(const BoardArgs& a) {
   }
   auto model = RobotModel::create(cfg.robot, cfg.drives);
   if (!model) throw UsageError(a.config + ": " + model.error().message);
-  auto link = GrblLink::connect(cfg.board, cfg.control);
+  auto link = io::GrblLink::connect(cfg.board, cfg.control);
   if (!link) throw std::runtime_error(link.error().message);  // the board, not the arguments: exit 1
   return Session{std::move(cfg), std::move(*model), std::move(*link)};
 }
@@ -71,8 +71,8 @@ CableLengths lengths_of_axes(const RobotModel& m, const std::array<double, 4>& a
   return m.lengths_for_steps(steps_of_axes(m, axis_mm));
 }
 
-nlohmann::json info_json(const GrblLink& link, const std::string& port) {
-  const GrblBoardInfo& i = link.info();
+nlohmann::json info_json(const io::GrblLink& link, const std::string& port) {
+  const io::GrblBoardInfo& i = link.info();
   const LinkSnapshot& s = link.snapshot();
   return {{"port", port},
           {"welcome", i.welcome},
@@ -160,19 +160,19 @@ void board_settings(const BoardArgs& a, Context& ctx) {
   Session s = open_session(a);
   auto actual = s.link->read_settings();
   if (!actual) throw std::runtime_error(actual.error().message);
-  const auto expected = expected_grbl_settings(s.model, s.cfg.board, s.link->info().grblhal);
-  auto checks = check_grbl_settings(expected, *actual);
+  const auto expected = io::expected_grbl_settings(s.model, s.cfg.board, s.link->info().grblhal);
+  auto checks = io::check_grbl_settings(expected, *actual);
   nlohmann::json written = nlohmann::json::array();
   if (a.write) {
     for (const auto& c : checks) {
       if (c.matches || !c.actual) continue;
-      const std::string line = format_grbl_setting(c.number, c.expected);
+      const std::string line = io::format_grbl_setting(c.number, c.expected);
       if (auto r = s.link->command(line); !r) throw std::runtime_error("writing " + line + ": " + r.error().message);
       written.push_back(line);
     }
     actual = s.link->read_settings();
     if (!actual) throw std::runtime_error(actual.error().message);
-    checks = check_grbl_settings(expected, *actual);
+    checks = io::check_grbl_settings(expected, *actual);
   }
   nlohmann::json list = nlohmann::json::array();
   int differ = 0;

@@ -9,7 +9,7 @@
 
 #include "cdpr/core/clock.hpp"
 
-namespace cdpr {
+namespace cdpr::io {
 
 namespace {
 
@@ -675,4 +675,4 @@ void GrblLink::update_snapshot() {
   }
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::io

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <cstring>
 
-namespace cdpr {
+namespace cdpr::io {
 
 namespace {
 
@@ -317,4 +317,4 @@ std::size_t format_g1(char* out, std::size_t cap, std::string_view letters, cons
   return static_cast<std::size_t>(p - out);
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::io

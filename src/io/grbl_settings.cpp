@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <cstring>
 
-namespace cdpr {
+namespace cdpr::io {
 
 namespace {
 
@@ -79,4 +79,4 @@ std::string format_grbl_setting(int number, double value) {
   return buf;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::io

@@ -10,7 +10,7 @@
 #include <termios.h>
 #include <unistd.h>
 
-namespace cdpr {
+namespace cdpr::io {
 
 namespace {
 
@@ -142,4 +142,4 @@ void SerialPort::close() {
   }
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::io

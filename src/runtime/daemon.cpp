@@ -121,7 +121,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
     d->sim_board = std::move(*sim);
     board.port = d->sim_board->port_path();
   }
-  auto link = GrblLink::connect(board, cfg.control);
+  auto link = io::GrblLink::connect(board, cfg.control);
   if (!link) return fail("board " + board.port + ": " + link.error().message);
   d->link = std::move(*link);
   d->link_status.set("ok");

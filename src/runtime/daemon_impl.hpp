@@ -21,9 +21,9 @@
 #include "cdpr/runtime/thread_stats.hpp"
 #include "cdpr/vision/detector.hpp"
 
-namespace cdpr {
+namespace cdpr::io {
 class GrblLink;
-}  // namespace cdpr
+}  // namespace cdpr::io
 namespace cdpr::sim {
 class GrblSim;
 class SimRobot;
@@ -69,7 +69,7 @@ struct Daemon::Impl {
   std::unique_ptr<sim::SimRobot> sim_robot;
 
   // Hardware and bus.
-  std::unique_ptr<GrblLink> link;
+  std::unique_ptr<io::GrblLink> link;
   std::unique_ptr<io::FrameSource> source;
   std::unique_ptr<io::Bus> bus;
 

@@ -173,7 +173,7 @@ TEST(GrblStartup, ThreeAxisBoardIsRefused) {
   auto sim = sim::GrblSim::start(o);
   ASSERT_TRUE(sim);
   cfg.board.port = (*sim)->port_path();
-  auto link = GrblLink::connect(cfg.board, cfg.control);
+  auto link = io::GrblLink::connect(cfg.board, cfg.control);
   ASSERT_FALSE(link);
   EXPECT_NE(link.error().message.find("3 axes"), std::string::npos) << link.error().message;
 }
@@ -181,7 +181,7 @@ TEST(GrblStartup, ThreeAxisBoardIsRefused) {
 TEST(GrblStartup, MissingPortAndSilentBoardFailWithAReason) {
   Config cfg = fast_config();
   cfg.board.port = "/dev/does-not-exist-cdpr";
-  auto a = GrblLink::connect(cfg.board, cfg.control);
+  auto a = io::GrblLink::connect(cfg.board, cfg.control);
   ASSERT_FALSE(a);
   EXPECT_NE(a.error().message.find("cannot open"), std::string::npos);
   RobotModel m = model_of(cfg);
@@ -189,7 +189,7 @@ TEST(GrblStartup, MissingPortAndSilentBoardFailWithAReason) {
   ASSERT_TRUE(sim);
   (*sim)->set_silent(true);
   cfg.board.port = (*sim)->port_path();
-  auto b = GrblLink::connect(cfg.board, cfg.control);
+  auto b = io::GrblLink::connect(cfg.board, cfg.control);
   ASSERT_FALSE(b);
   EXPECT_NE(b.error().message.find("welcome"), std::string::npos) << b.error().message;
 }
@@ -218,7 +218,7 @@ TEST(GrblStartup, AlarmAtStartIsUnlockedOnlyWhenAsked) {
     (*sim)->trigger_alarm(1);
     cfg.board.port = (*sim)->port_path();
     cfg.board.unlock_on_startup = unlock;
-    auto link = GrblLink::connect(cfg.board, cfg.control);
+    auto link = io::GrblLink::connect(cfg.board, cfg.control);
     ASSERT_TRUE(link) << link.error().message;
     EXPECT_TRUE((*link)->info().started_in_alarm);
     EXPECT_EQ((*sim)->state_name(), unlock ? "Idle" : "Alarm");
@@ -236,7 +236,7 @@ TEST(GrblStartup, BoardStillBootingGivesTwoBannersAndStillConnects) {
     auto sim = sim::GrblSim::start(o);
     ASSERT_TRUE(sim);
     cfg.board.port = (*sim)->port_path();
-    auto link = GrblLink::connect(cfg.board, cfg.control);
+    auto link = io::GrblLink::connect(cfg.board, cfg.control);
     ASSERT_TRUE(link) << "boot " << boot_s << " s: " << link.error().message;
     EXPECT_EQ((*sim)->stats().resets, 1u) << "the reset sent during boot gives the second banner";
     for (int i = 0; i < 100; ++i) {
@@ -258,7 +258,7 @@ TEST(GrblLinkStatus, WorkPositionPlusOffsetGivesMachinePosition) {
   auto sim = sim::GrblSim::start(o);
   ASSERT_TRUE(sim);
   cfg.board.port = (*sim)->port_path();
-  auto link = GrblLink::connect(cfg.board, cfg.control);
+  auto link = io::GrblLink::connect(cfg.board, cfg.control);
   ASSERT_TRUE(link) << link.error().message;
   ASSERT_TRUE((*link)->queue_move({1.5, -2.5, 3.25, -4.0}, 30000));
   ASSERT_TRUE((*link)->queue_wait_idle());

@@ -53,7 +53,7 @@ struct Rig {
   Config cfg;
   RobotModel model;
   std::unique_ptr<sim::GrblSim> sim;
-  std::unique_ptr<GrblLink> link;
+  std::unique_ptr<io::GrblLink> link;
 };
 
 inline Rig make_rig(bool classic, double garbage_rate = 0.0) {
@@ -64,7 +64,7 @@ inline Rig make_rig(bool classic, double garbage_rate = 0.0) {
   auto sim = sim::GrblSim::start(o);
   EXPECT_TRUE(sim.has_value());
   cfg.board.port = (*sim)->port_path();
-  auto link = GrblLink::connect(cfg.board, cfg.control);
+  auto link = io::GrblLink::connect(cfg.board, cfg.control);
   EXPECT_TRUE(link.has_value()) << (link ? "" : link.error().message);
   return Rig{cfg, model, std::move(*sim), link ? std::move(*link) : nullptr};
 }

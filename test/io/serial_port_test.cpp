@@ -25,10 +25,10 @@ std::string read_all(int fd) {
   return s;
 }
 
-TEST(SerialPort, BytesGoBothWaysUnchanged) {
+TEST(io::SerialPort, BytesGoBothWaysUnchanged) {
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
-  auto port = SerialPort::open(pty->slave_path(), 115200);
+  auto port = io::SerialPort::open(pty->slave_path(), 115200);
   ASSERT_TRUE(port) << port.error().message;
   // Raw mode: CR, LF, 0x18 and high bytes pass untranslated, nothing is echoed.
   const std::string out = "G1X1\r\n\x18?\x85";
@@ -46,10 +46,10 @@ TEST(SerialPort, BytesGoBothWaysUnchanged) {
   EXPECT_EQ(got, in);
 }
 
-TEST(SerialPort, ReadTimesOutWithZeroBytes) {
+TEST(io::SerialPort, ReadTimesOutWithZeroBytes) {
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
-  auto port = SerialPort::open(pty->slave_path(), 115200);
+  auto port = io::SerialPort::open(pty->slave_path(), 115200);
   ASSERT_TRUE(port);
   std::array<char, 16> buf{};
   auto n = port->read_some(buf, 0.02);
@@ -57,10 +57,10 @@ TEST(SerialPort, ReadTimesOutWithZeroBytes) {
   EXPECT_EQ(*n, 0u);
 }
 
-TEST(SerialPort, ClosedMasterIsADisconnect) {
+TEST(io::SerialPort, ClosedMasterIsADisconnect) {
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
-  auto port = SerialPort::open(pty->slave_path(), 115200);
+  auto port = io::SerialPort::open(pty->slave_path(), 115200);
   ASSERT_TRUE(port);
   pty->close();
   std::array<char, 16> buf{};
@@ -69,19 +69,19 @@ TEST(SerialPort, ClosedMasterIsADisconnect) {
   EXPECT_NE(n.error().message.find("disconnected"), std::string::npos) << n.error().message;
 }
 
-TEST(SerialPort, BadDeviceAndBaudAreClearErrors) {
-  auto missing = SerialPort::open("/dev/no-such-tty", 115200);
+TEST(io::SerialPort, BadDeviceAndBaudAreClearErrors) {
+  auto missing = io::SerialPort::open("/dev/no-such-tty", 115200);
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().message.find("cannot open"), std::string::npos);
-  auto notty = SerialPort::open("/dev/null", 115200);
+  auto notty = io::SerialPort::open("/dev/null", 115200);
   ASSERT_FALSE(notty);
   EXPECT_NE(notty.error().message.find("not a serial port"), std::string::npos);
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
-  auto baud = SerialPort::open(pty->slave_path(), 12345);
+  auto baud = io::SerialPort::open(pty->slave_path(), 12345);
   ASSERT_FALSE(baud);
   EXPECT_NE(baud.error().message.find("baud"), std::string::npos);
-  SerialPort closed;
+  io::SerialPort closed;
   std::array<char, 4> buf{};
   EXPECT_FALSE(closed.read_some(buf, 0));
   EXPECT_FALSE(closed.write_all(std::string("x"), 0.1));

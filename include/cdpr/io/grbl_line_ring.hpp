@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-namespace cdpr {
+namespace cdpr::io {
 
 /// Longest line the link sends, with its '\n' (grbl's line buffer holds 80 characters).
 inline constexpr std::size_t kGrblMaxLineBytes = 96;
@@ -46,4 +46,4 @@ class GrblLineRing {
   std::size_t count_ = 0;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::io

@@ -28,7 +28,7 @@
 #include "cdpr/io/grbl_protocol.hpp"
 #include "cdpr/io/serial_port.hpp"
 
-namespace cdpr {
+namespace cdpr::io {
 
 /// What the board said about itself at start-up.
 struct GrblBoardInfo {
@@ -142,4 +142,4 @@ class GrblLink final : public MotionLink {
   std::uint64_t command_seq_ = 0;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::io

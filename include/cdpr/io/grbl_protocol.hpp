@@ -13,7 +13,7 @@
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/cable_count.hpp"
 
-namespace cdpr {
+namespace cdpr::io {
 
 inline constexpr int kGrblMaxAxes = 6;
 
@@ -98,4 +98,4 @@ std::string grbl_alarm_text(int code);
 std::size_t format_g1(char* out, std::size_t cap, std::string_view axis_letters,
                       const std::array<double, kCables>& axis_mm, double feed_mm_min);
 
-}  // namespace cdpr
+}  // namespace cdpr::io

@@ -13,7 +13,7 @@
 #include "cdpr/io/board_options.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
-namespace cdpr {
+namespace cdpr::io {
 
 struct GrblSettingCheck {
   int number = 0;
@@ -34,4 +34,4 @@ std::vector<GrblSettingCheck> check_grbl_settings(const std::map<int, double>& e
 /// `$N=V` with enough decimals for the board to hold the value (steps/mm: 4).
 std::string format_grbl_setting(int number, double value);
 
-}  // namespace cdpr
+}  // namespace cdpr::io

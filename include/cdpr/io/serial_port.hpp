@@ -10,7 +10,7 @@
 
 #include "cdpr/core/result.hpp"
 
-namespace cdpr {
+namespace cdpr::io {
 
 class SerialPort {
  public:
@@ -44,4 +44,4 @@ class SerialPort {
   std::string device_;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::io
