@@ -25,7 +25,7 @@ std::string read_all(int fd) {
   return s;
 }
 
-TEST(io::SerialPort, BytesGoBothWaysUnchanged) {
+TEST(SerialPort, BytesGoBothWaysUnchanged) {
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto port = io::SerialPort::open(pty->slave_path(), 115200);
@@ -46,7 +46,7 @@ TEST(io::SerialPort, BytesGoBothWaysUnchanged) {
   EXPECT_EQ(got, in);
 }
 
-TEST(io::SerialPort, ReadTimesOutWithZeroBytes) {
+TEST(SerialPort, ReadTimesOutWithZeroBytes) {
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto port = io::SerialPort::open(pty->slave_path(), 115200);
@@ -57,7 +57,7 @@ TEST(io::SerialPort, ReadTimesOutWithZeroBytes) {
   EXPECT_EQ(*n, 0u);
 }
 
-TEST(io::SerialPort, ClosedMasterIsADisconnect) {
+TEST(SerialPort, ClosedMasterIsADisconnect) {
   auto pty = sim::Pty::open();
   ASSERT_TRUE(pty);
   auto port = io::SerialPort::open(pty->slave_path(), 115200);
@@ -69,7 +69,7 @@ TEST(io::SerialPort, ClosedMasterIsADisconnect) {
   EXPECT_NE(n.error().message.find("disconnected"), std::string::npos) << n.error().message;
 }
 
-TEST(io::SerialPort, BadDeviceAndBaudAreClearErrors) {
+TEST(SerialPort, BadDeviceAndBaudAreClearErrors) {
   auto missing = io::SerialPort::open("/dev/no-such-tty", 115200);
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().message.find("cannot open"), std::string::npos);

@@ -104,7 +104,7 @@ std::vector<std::pair<int, double>> fast() {
   return v;
 }
 
-TEST(sim::GrblSim, WelcomeInfoAndSettings) {
+TEST(GrblSim, WelcomeInfoAndSettings) {
   for (bool classic : {true, false}) {
     auto sim = start(classic);
     Host h(sim->port_path());
@@ -134,7 +134,7 @@ TEST(sim::GrblSim, WelcomeInfoAndSettings) {
   }
 }
 
-TEST(sim::GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
+TEST(GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
   auto sim = start(false, fast());
   Host h(sim->port_path());
   h.send("G90G21\n");
@@ -153,7 +153,7 @@ TEST(sim::GrblSim, DwellIsAcknowledgedOnlyAfterMotionAndTargetsAreWholeSteps) {
   EXPECT_NE(h.status().find("MPos:10.000,-5.010,0.330,2.000"), std::string::npos);
 }
 
-TEST(sim::GrblSim, DollarCommandsWhileMovingAnswerError8) {
+TEST(GrblSim, DollarCommandsWhileMovingAnswerError8) {
   auto sim = start(false);  // factory: 500 mm/min, slow
   Host h(sim->port_path());
   h.send("G1X20F500\n");
@@ -166,7 +166,7 @@ TEST(sim::GrblSim, DollarCommandsWhileMovingAnswerError8) {
   EXPECT_EQ(h.reply().back(), "ok");  // $G is allowed any time
 }
 
-TEST(sim::GrblSim, ResetDuringMotionRaisesAlarm3UntilUnlocked) {
+TEST(GrblSim, ResetDuringMotionRaisesAlarm3UntilUnlocked) {
   auto sim = start(true);
   Host h(sim->port_path());
   h.send("G1X20F500\n");
@@ -186,7 +186,7 @@ TEST(sim::GrblSim, ResetDuringMotionRaisesAlarm3UntilUnlocked) {
   EXPECT_NE(h.status().find("<Idle"), std::string::npos);
 }
 
-TEST(sim::GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
+TEST(GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
   auto sim = start(false);
   Host h(sim->port_path());
   h.send("G1X20F500\n");
@@ -203,7 +203,7 @@ TEST(sim::GrblSim, ResetWhileHeldAtRestKeepsPositionWithoutAlarm) {
   EXPECT_EQ(sim->position_steps(), before);
 }
 
-TEST(sim::GrblSim, FeedHoldAndResume) {
+TEST(GrblSim, FeedHoldAndResume) {
   auto sim = start(false, fast());
   Host h(sim->port_path());
   h.send("G1X300F30000\n");
@@ -221,7 +221,7 @@ TEST(sim::GrblSim, FeedHoldAndResume) {
   EXPECT_EQ(sim->position_steps()[0], 30000);
 }
 
-TEST(sim::GrblSim, GrblHalErrorIsStickyUntilAnEmptyLineClassicIsNot) {
+TEST(GrblSim, GrblHalErrorIsStickyUntilAnEmptyLineClassicIsNot) {
   for (bool classic : {false, true}) {
     auto sim = start(classic);
     Host h(sim->port_path());
@@ -236,7 +236,7 @@ TEST(sim::GrblSim, GrblHalErrorIsStickyUntilAnEmptyLineClassicIsNot) {
   }
 }
 
-TEST(sim::GrblSim, OverfilledRxBufferDropsAndCountsBytes) {
+TEST(GrblSim, OverfilledRxBufferDropsAndCountsBytes) {
   auto sim = start(true);  // 127 usable bytes
   Host h(sim->port_path());
   h.send("G1X100F10\n");  // slow: the planner fills, lines wait in the RX buffer
@@ -250,7 +250,7 @@ TEST(sim::GrblSim, OverfilledRxBufferDropsAndCountsBytes) {
   EXPECT_GT(st.rx_overflow_bytes, 0u);
 }
 
-TEST(sim::GrblSim, JogCancelStopsAndDiscardsTheJog) {
+TEST(GrblSim, JogCancelStopsAndDiscardsTheJog) {
   auto sim = start(false);
   Host h(sim->port_path());
   h.send("$J=G91X50F600\n");
@@ -263,7 +263,7 @@ TEST(sim::GrblSim, JogCancelStopsAndDiscardsTheJog) {
   EXPECT_LT(sim->position_steps()[0], 50 * 250);
 }
 
-TEST(sim::GrblSim, WorkPositionWithOffsetWhenAsked) {
+TEST(GrblSim, WorkPositionWithOffsetWhenAsked) {
   sim::GrblSimOptions o;
   o.settings = {{10, 0}};
   o.work_offset_mm = {1, 2, 3, 4, 0, 0};
@@ -275,7 +275,7 @@ TEST(sim::GrblSim, WorkPositionWithOffsetWhenAsked) {
   EXPECT_NE(st.find("WCO:1.000,2.000,3.000,4.000"), std::string::npos) << st;
 }
 
-TEST(sim::GrblSim, CriticalAlarmWaitsForReset) {
+TEST(GrblSim, CriticalAlarmWaitsForReset) {
   auto sim = start(false);
   Host h(sim->port_path());
   sim->trigger_alarm(1);

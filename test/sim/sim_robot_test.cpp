@@ -13,7 +13,7 @@ const char* kBase = R"(robot:
   external_force_N: [0, 0]
 )";
 
-TEST(sim::SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
+TEST(SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
   const Config cfg = parse_config(kBase, "t.yaml");
   auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
@@ -24,7 +24,7 @@ TEST(sim::SimRobot, WithoutErrorsTheTruePoseIsTheNominalOne) {
   EXPECT_NEAR((p.pose_mm - target).norm(), 0.0, 0.02);  // within a step's worth
 }
 
-TEST(sim::SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
+TEST(SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
   const Config cfg = parse_config(std::string(kBase) + R"(sim:
   true_geometry:
     anchor_offsets_mm: [[2, -1], [-3, 2], [1, 3], [-2, -2]]
@@ -50,7 +50,7 @@ TEST(sim::SimRobot, HiddenGeometryMovesThePoseAwayFromTheNominal) {
   }
 }
 
-TEST(sim::SimRobot, GravitySagsByForceOverStiffness) {
+TEST(SimRobot, GravitySagsByForceOverStiffness) {
   const Config cfg = parse_config(R"(robot:
   anchors_mm: [[0, 0], [940, 0], [940, 900], [0, 900]]
   external_force_N: [0, 10]
@@ -67,7 +67,7 @@ sim:
   EXPECT_NEAR(p.pose_mm.x(), target.x(), 0.05);
 }
 
-TEST(sim::SimRobot, CablePaidOutTooFarGoesSlack) {
+TEST(SimRobot, CablePaidOutTooFarGoesSlack) {
   const Config cfg = parse_config(kBase, "t.yaml");
   auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
@@ -81,7 +81,7 @@ TEST(sim::SimRobot, CablePaidOutTooFarGoesSlack) {
   EXPECT_NEAR((p.pose_mm - target).norm(), 0.0, 0.05);  // the other three still place the platform
 }
 
-TEST(sim::SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
+TEST(SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
   ASSERT_TRUE(sim);
