@@ -15,6 +15,10 @@ if(TARGET cdpr_lcm_types)
   target_link_libraries(cdpr PRIVATE cdpr_lcm_types)  # cdpr ctl speaks the daemon's messages
 endif()
 target_compile_options(cdpr PRIVATE ${CDPR_WARNINGS})
+# `--version` prints the project's version; only main.cpp needs it (the other files keep their
+# compile flags, so their objects stay cached).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cdpr/main.cpp PROPERTIES
+  COMPILE_DEFINITIONS CDPR_VERSION="${PROJECT_VERSION}")
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cdpr-servod/CMakeLists.txt)
   add_subdirectory(cdpr-servod)

@@ -1,4 +1,4 @@
-// cdpr-servod [--config FILE] [--lcm-url URL] [--state-dir DIR] [--rt-priority N]: the
+// cdpr-servod [--config FILE] [--lcm-url URL] [--state-dir DIR] [--rt-priority N] [--version]: the
 // vision-servo daemon. The main thread blocks SIGTERM/SIGINT in every thread and waits for them
 // with sigtimedwait, feeds systemd's watchdog only while the control loop's heartbeat moves,
 // sends READY once the threads run and STATUS once a second. SIGTERM or SIGINT: STOPPING, the
@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   std::string state_dir;
   int rt_priority = 0;
   double stall_after_s = 0;
+  app.set_version_flag("--version", std::string("cdpr-servod ") + CDPR_VERSION, "print the version and exit");
   app.add_option("--config", config_path, "config file")->capture_default_str();
   app.add_option("--lcm-url", lcm_url, "LCM URL (else $LCM_DEFAULT_URL, else the config's lcm.url)");
   app.add_option("--state-dir", state_dir,

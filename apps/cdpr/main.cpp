@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   using namespace cdpr::cli;
   CLI::App app{"cdpr: detect, calibrate, plan, bring up a board and command the cdpr-servo daemon"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("cdpr ") + CDPR_VERSION, "print the version and exit");
   Context ctx;
   add_kinematics_command(app, ctx);
   add_detect_command(app, ctx);
@@ -35,6 +36,9 @@ int main(int argc, char** argv) {
   add_report_command(app, ctx);
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForVersion& e) {
+    std::cout << e.what() << "\n";
+    return 0;
   } catch (const CLI::CallForHelp&) {
     std::cout << app.help();
     return 0;
