@@ -93,5 +93,5 @@ if(CDPR_BUILD_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-install(TARGETS cdpr RUNTIME DESTINATION bin)
-install(FILES config/default.yaml config/sim.yaml DESTINATION share/cdpr-servo/config)
+# Installation and the Debian package (scripts/package).
+include(cmake/packaging.cmake)

@@ -61,6 +61,16 @@ if(TARGET cdpr_uvc_tests)
   target_compile_options(cdpr_uvc_tests PRIVATE -Wno-missing-field-initializers)
 endif()
 
+# config_docs_test reads config/default.yaml itself (the program under test reads it strictly).
+if(TARGET cdpr_apps_tests)
+  target_link_libraries(cdpr_apps_tests PRIVATE yaml-cpp)
+endif()
+
+# The Debian package, built from this build tree and unpacked (test/package/check_package.sh;
+# skipped with a message when dpkg-deb, lintian or systemd-analyze is missing).
+add_test(NAME package_deb COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/check_package.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(package_deb PROPERTIES LABELS package SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # pipeline_alloc_test interposes pthread_mutex_lock: the shared libraries' calls must reach it.
 if(TARGET cdpr_runtime_tests)
   target_link_options(cdpr_runtime_tests PRIVATE -Wl,--export-dynamic-symbol=pthread_mutex_lock)

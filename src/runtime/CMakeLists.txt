@@ -5,7 +5,4 @@ target_link_libraries(cdpr_runtime PUBLIC cdpr_io cdpr_sim PRIVATE cdpr_calib Pk
 if(TARGET cdpr_lcm_types)
   target_link_libraries(cdpr_runtime PRIVATE cdpr_lcm_types)  # the daemon's LCM messages
 endif()
-# The systemd unit (issue 6) and the lcm-spy launcher (installed under a name that does not
-# shadow Debian's broken /usr/bin/lcm-spy).
-install(FILES ${PROJECT_SOURCE_DIR}/config/cdpr-servod.service DESTINATION lib/systemd/system)
-install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/lcm-spy DESTINATION bin RENAME cdpr-lcm-spy)
+# The systemd unit and the lcm-spy launcher are installed by cmake/packaging.cmake.
