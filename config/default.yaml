@@ -1,7 +1,7 @@
 # cdpr-servo configuration: every key, with its unit and default.
 # Validated strictly: an unknown key, a wrong type, a value out of range or a missing required
 # key is an error naming this file, the line and the key path (exit status 2).
-# World frame (DESIGN.md): millimetres, origin at the centre of the upper-left pulley landmark,
+# World frame (docs/ARCHITECTURE.md): millimetres, origin at the centre of the upper-left pulley landmark,
 # +x toward the upper-right pulley, +y down, +z away from the camera.
 
 robot:
@@ -92,7 +92,7 @@ calibration:
   # How a cable's length from the steps relates to its span at the pose: rigid (equal, a two-sided
   # residual of cable_sigma_mm; right when the commanded lengths are consistent) or spring (one-sided
   # springs: slack carries nothing, taut stretches by tension / stiffness, the pose balances
-  # robot.external_force_N; needs the camera). See config/sim.yaml and the README.
+  # robot.external_force_N; needs the camera). See config/sim.yaml and docs/results.md.
   cable_model: rigid
   cable_stiffness_N_per_mm: 500  # cable_model spring: stiffness of every cable, N/mm
   robust_loss_scale: 3.0         # Cauchy loss scale, in sigmas of the normalised residuals, [0.1, 1000]
@@ -108,7 +108,7 @@ calibration:
 
 servo:
   # Camera-in-the-loop homing, visual path correction and the `calibrate` command (see
-  # include/cdpr/core/config_servo.hpp for the other keys and their defaults).
+  # docs/configuration.md for the other keys and their defaults).
   # calibrate: > 0 also measures every pose with the lower cables paid out by this much, mm, so the
   # robot hangs on the upper two and the lower ones are known slack (exactly explained samples);
   # 0 = off (one sample per pose at the model's lengths).

@@ -1,6 +1,6 @@
 # The robot the built-in simulator plays (same keys as default.yaml, which documents them).
 # The simulator's hidden true geometry differs from this nominal model on purpose.
-# World frame (DESIGN.md): millimetres, origin at the centre of the upper-left pulley landmark,
+# World frame (docs/ARCHITECTURE.md): millimetres, origin at the centre of the upper-left pulley landmark,
 # +x toward the upper-right pulley, +y down, +z away from the camera.
 
 robot:
