@@ -59,6 +59,11 @@ if(TARGET cdpr_uvc_tests)
   # The tests fill V4L2 structs with designated initializers; GCC 12 still warns about the
   # members left out (GCC bug 96868), which the language zero-initialises.
   target_compile_options(cdpr_uvc_tests PRIVATE -Wno-missing-field-initializers)
+  # `cdpr camera` runs in-process against the emulated camera: the command's own source.
+  target_sources(cdpr_uvc_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr/cmd_camera.cpp
+                                        ${PROJECT_SOURCE_DIR}/apps/cdpr/command.cpp)
+  target_include_directories(cdpr_uvc_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr)
+  target_link_libraries(cdpr_uvc_tests PRIVATE cdpr_io CLI11::CLI11 nlohmann_json::nlohmann_json)
 endif()
 
 # pipeline_alloc_test interposes pthread_mutex_lock: the shared libraries' calls must reach it.

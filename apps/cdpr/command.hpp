@@ -4,6 +4,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -20,6 +21,10 @@ struct Context {
   int exit_code = 0;
 };
 
+/// Parses `args` (without the program name) and runs the command chosen, mapping what it
+/// throws to a one-line message on stderr and the exit status: 0 done (help included), 1 failed,
+/// 2 bad arguments or input; otherwise the command's ctx.exit_code.
+int run_app(CLI::App& app, Context& ctx, std::vector<std::string> args);
 /// Prints one JSON document on one line (JSON Lines).
 void print_json(const nlohmann::json& j);
 /// `s` with its line breaks turned into spaces: every message on stderr is one line.
@@ -35,6 +40,6 @@ void add_board_command(CLI::App& app, Context& ctx);
 void add_sim_controller_command(CLI::App& app, Context& ctx);
 void add_ctl_command(CLI::App& app, Context& ctx);
 void add_report_command(CLI::App& app, Context& ctx);
-// Further commands register here (detect, calibrate, board, sim, ctl).
+void add_camera_command(CLI::App& app, Context& ctx);
 
 }  // namespace cdpr::cli

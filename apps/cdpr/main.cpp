@@ -1,28 +1,12 @@
 // cdpr: the command line for everything a user does by hand (git-style subcommands).
-#include <cstdio>
-#include <iostream>
+#include <string>
+#include <vector>
 
 #include "command.hpp"
-#include "cdpr/core/yaml_reader.hpp"
-
-namespace cdpr::cli {
-// Invalid UTF-8 (a file name in another encoding) is replaced, not thrown: one odd name must not
-// end a batch.
-void print_json(const nlohmann::json& j) {
-  std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
-}
-
-std::string one_line(std::string s) {
-  for (char& c : s) {
-    if (c == '\n' || c == '\r') c = ' ';
-  }
-  return s;
-}
-}  // namespace cdpr::cli
 
 int main(int argc, char** argv) {
   using namespace cdpr::cli;
-  CLI::App app{"cdpr: detect, calibrate, plan, bring up a board and command the cdpr-servo daemon"};
+  CLI::App app{"cdpr: detect, calibrate, plan, bring up a board and command the cdpr-servo daemon", "cdpr"};
   app.require_subcommand(1);
   Context ctx;
   add_kinematics_command(app, ctx);
@@ -33,26 +17,7 @@ int main(int argc, char** argv) {
   add_sim_controller_command(app, ctx);
   add_ctl_command(app, ctx);
   add_report_command(app, ctx);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
-    return 0;
-  } catch (const CLI::CallForAllHelp&) {
-    std::cout << app.help("", CLI::AppFormatMode::All);
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "cdpr: " << e.what() << " (try --help)\n";
-    return 2;
-  } catch (const cdpr::ConfigError& e) {
-    std::cerr << "cdpr: " << e.what() << "\n";
-    return 2;
-  } catch (const UsageError& e) {
-    std::cerr << "cdpr: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "cdpr: " << one_line(e.what()) << "\n";
-    return 1;
-  }
-  return ctx.exit_code;
+  add_camera_command(app, ctx);
+  std::vector<std::string> args(argv + (argc > 0 ? 1 : 0), argv + argc);
+  return run_app(app, ctx, std::move(args));
 }

@@ -14,18 +14,14 @@
 #include <cstring>
 
 #include "cdpr/io/yuv.hpp"
+#include "v4l2_ioctl.hpp"
 
 namespace cdpr::io {
 
-namespace {
+using detail::fourcc_text;
+using detail::xioctl;
 
-int xioctl(int fd, unsigned long request, void* arg) {
-  int r;
-  do {
-    r = ::ioctl(fd, request, arg);
-  } while (r == -1 && errno == EINTR);
-  return r;
-}
+namespace {
 
 std::string errno_text() { return std::strerror(errno); }
 
@@ -33,12 +29,6 @@ std::uint32_t fourcc_of(const std::string& name) {
   if (name == "mjpeg") return V4L2_PIX_FMT_MJPEG;
   if (name == "yuyv") return V4L2_PIX_FMT_YUYV;
   return 0;
-}
-
-std::string fourcc_text(std::uint32_t f) {
-  std::string s(4, ' ');
-  for (int i = 0; i < 4; ++i) s[static_cast<std::size_t>(i)] = static_cast<char>((f >> (8 * i)) & 0xff);
-  return s;
 }
 
 }  // namespace
@@ -222,7 +212,10 @@ Result<void> V4l2Camera::convert(const v4l2_buffer& b, FrameBuffer& into) {
   if (b.index >= maps_.size() || b.bytesused > maps_[b.index].length) return fail(device_ + ": driver returned a bad buffer");
   if (b.flags & V4L2_BUF_FLAG_ERROR) return fail(device_ + ": driver flagged a corrupt frame");
   const auto* data = static_cast<const std::uint8_t*>(maps_[b.index].start);
-  if (fourcc_ == V4L2_PIX_FMT_MJPEG) return decoder_.decode(std::span(data, b.bytesused), into);
+  if (fourcc_ == V4L2_PIX_FMT_MJPEG) {
+    if (compressed_copy_ != nullptr) compressed_copy_->assign(data, data + b.bytesused);
+    return decoder_.decode(std::span(data, b.bytesused), into);
+  }
   if (b.bytesused < bytes_per_line_ * static_cast<std::uint32_t>(height_px_)) {
     return fail(device_ + ": short YUYV frame (" + std::to_string(b.bytesused) + " bytes)");
   }

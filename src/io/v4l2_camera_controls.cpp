@@ -11,6 +11,7 @@
 #include <cstring>
 
 #include "cdpr/io/v4l2_camera.hpp"
+#include "v4l2_ioctl.hpp"
 
 namespace cdpr::io {
 
@@ -43,19 +44,20 @@ const Known* find(const std::string& name) {
   return nullptr;
 }
 
-int xioctl(int fd, unsigned long request, void* arg) {
-  int r;
-  do {
-    r = ::ioctl(fd, request, arg);
-  } while (r == -1 && errno == EINTR);
-  return r;
-}
-
 }  // namespace
+
+using detail::xioctl;
 
 std::uint32_t v4l2_control_id(const std::string& name) {
   const Known* k = find(name);
   return k ? k->id : 0;
+}
+
+std::string v4l2_control_name(std::uint32_t id) {
+  for (const Known& k : kControls) {
+    if (k.id == id) return k.name;
+  }
+  return "";
 }
 
 Result<void> V4l2Camera::apply_controls(const std::vector<V4l2Control>& wanted) {

@@ -42,6 +42,8 @@ struct V4l2ControlResult {
 
 /// V4L2 control id of a name V4l2Control accepts (0 for an unknown name).
 std::uint32_t v4l2_control_id(const std::string& name);
+/// The name V4l2Control accepts for a V4L2 control id ("" when it is not one of them).
+std::string v4l2_control_name(std::uint32_t id);
 
 struct V4l2Options {
   std::string device = "/dev/video0";
@@ -81,6 +83,10 @@ class V4l2Camera final : public FrameSource {
   const std::vector<V4l2ControlResult>& controls() const { return controls_; }
   /// One line: the controls that do not hold what was asked ("" when all do).
   std::string control_problems() const;
+  /// Tools only (`cdpr camera grab`): every MJPEG frame grabbed from now on is also copied,
+  /// as the camera sent it, into `*out` (nullptr stops it). This allocates; the daemon never
+  /// sets it.
+  void copy_compressed_to(std::vector<std::uint8_t>* out) { compressed_copy_ = out; }
 
  private:
   struct Mapping {
@@ -112,6 +118,7 @@ class V4l2Camera final : public FrameSource {
   std::uint64_t frames_lost_ = 0;
   std::uint32_t expected_sequence_ = 0;  // uvcvideo numbers a stream's frames from 0
   std::vector<V4l2ControlResult> controls_;
+  std::vector<std::uint8_t>* compressed_copy_ = nullptr;
 };
 
 /// Reopen delays: initial_s, then growing by `factor` per consecutive failure, capped at max_s.
