@@ -1,4 +1,5 @@
 #include "cdpr/io/serial_port.hpp"
+#include "cdpr/io/file_lock.hpp"
 
 #include <cerrno>
 #include <chrono>
@@ -67,6 +68,12 @@ Result<SerialPort> SerialPort::open(const std::string& device, int baud) {
     const std::string why = errno_text();
     ::close(fd);
     return fail(device + ": not a serial port: " + why);
+  }
+  // One owner per port, locked the way serial tools lock it: a second program (another daemon,
+  // `cdpr board`, a terminal) is refused before it can write a byte to the board.
+  if (!io::try_lock_exclusive(fd)) {
+    ::close(fd);
+    return fail(device + ": in use by " + io::lock_holder(device) + " (the port is locked; stop that program first)");
   }
   cfmakeraw(&tio);
   tio.c_cflag |= CLOCAL | CREAD;

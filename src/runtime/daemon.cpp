@@ -16,6 +16,7 @@
 #include "cdpr/sim/sim_robot.hpp"
 #include "daemon_impl.hpp"
 #include "sim_camera_wiring.hpp"
+#include "single_instance.hpp"
 
 namespace cdpr::runtime {
 
@@ -107,6 +108,14 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
       return fail(std::string("board.axis_letters: unknown axis '") + letter + "'");
     }
   }
+
+  // One daemon per robot, checked before anything reaches the board.
+  if (!options.state_dir.empty()) {
+    auto lock = lock_state_dir(options.state_dir, d->instance_id, options.lcm_url);
+    if (!lock) return fail(lock.error().message);
+    d->state_lock.emplace(std::move(*lock));
+  }
+  if (auto r = check_lcm_url_unused(options.lcm_url, 0.5); !r) return fail(r.error().message);
 
   auto bus = io::open_lcm_bus(options.lcm_url);
   if (!bus) return fail("LCM " + options.lcm_url + ": " + bus.error().message);

@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 
+#include "cdpr/io/file_lock.hpp"
 #include "cdpr/io/frame_source.hpp"
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/robot/robot_model.hpp"
@@ -69,6 +70,7 @@ struct Daemon::Impl {
   // Hardware and bus.
   std::unique_ptr<GrblLink> link;
   std::unique_ptr<io::FrameSource> source;
+  std::optional<io::FileLock> state_lock;  // held for the daemon's life: one per state directory
   std::unique_ptr<io::Bus> bus;
 
   // The frame path (capture -> vision -> control, and the telemetry queues).

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <fstream>
 #include <string>
 
 #include <unistd.h>
@@ -85,6 +86,25 @@ TEST(SerialPort, BadDeviceAndBaudAreClearErrors) {
   std::array<char, 4> buf{};
   EXPECT_FALSE(closed.read_some(buf, 0));
   EXPECT_FALSE(closed.write_all(std::string("x"), 0.1));
+}
+
+TEST(SerialPort, APortInUseIsRefusedNamingTheProcessThatHoldsIt) {
+  auto pty = Pty::open();
+  ASSERT_TRUE(pty);
+  {
+    auto first = SerialPort::open(pty->slave_path(), 115200);
+    ASSERT_TRUE(first) << first.error().message;
+    // Another open (here: of this same process, as a second program would) is refused before
+    // it can write a byte, and the message says whom to stop.
+    auto second = SerialPort::open(pty->slave_path(), 115200);
+    ASSERT_FALSE(second);
+    std::string comm;
+    std::ifstream("/proc/self/comm") >> comm;
+    EXPECT_EQ(second.error().message, pty->slave_path() + ": in use by pid " + std::to_string(getpid()) + " (" + comm +
+                                          ") (the port is locked; stop that program first)");
+  }
+  // Closed: the lock went with it.
+  EXPECT_TRUE(SerialPort::open(pty->slave_path(), 115200));
 }
 
 }  // namespace
