@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "cdpr/calib/calibration_file.hpp"
 #include "cdpr/calib/pose_planner.hpp"
@@ -11,6 +12,19 @@
 namespace cdpr {
 
 namespace {
+
+// "goto 5000 5000 refused: <why>": the refusal names the command as the user gave it.
+std::string refusal(const ControllerCommand& cmd, const std::string& why) {
+  std::string out = to_string(cmd.kind);
+  char buf[32];
+  for (double a : cmd.args) {
+    std::snprintf(buf, sizeof buf, " %g", a);
+    out += buf;
+  }
+  if (!cmd.text.empty()) out += " " + cmd.text;
+  return out + " refused: " + why;
+}
+
 
 // The planner picks poses for what they tell the fit, not in an order to drive them: visiting
 // them nearest-first from where the robot is cuts the travel (and the calibration time) without
@@ -99,11 +113,11 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
   const Eigen::Vector2d from = will_servo ? status_.planned_mm : status_.commanded_mm;
   Result<Path> path = plan_command(cmd, from);
   if (!path) {
-    ack.reason = path.error().message;
+    ack.reason = refusal(cmd, path.error().message);
     return ack;
   }
   if (auto r = start_job(cmd, *path, will_servo, now_s); !r) {
-    ack.reason = r.error().message;
+    ack.reason = refusal(cmd, r.error().message);
     return ack;
   }
   ack.accepted = true;

@@ -323,20 +323,59 @@ TEST(Trajectory, OutsideTheMarginIsRefusedWhole) {
   auto traj = Trajectory::plan(model, c.motion, *circle);
   ASSERT_FALSE(traj);
   const std::string& msg = traj.error().message;
-  EXPECT_NE(msg.find("circle refused: pose"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("anchor polygon"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("(piece 1 of 1, arc)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("the circle leaves the workspace at ("), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(piece 1 of 1, arc): there it enters the 60.000 mm margin kept free along the anchor polygon's edge"),
+            std::string::npos)
+      << msg;
+  // The point named is where the arc crosses into the margin, to well below a millimetre.
+  const auto at = msg.find(" at (") + 5;
+  const Vec named(std::stod(msg.substr(at)), std::stod(msg.substr(msg.find(", ", at) + 2)));
+  EXPECT_NEAR(distance_inside_anchor_polygon_mm(model, named), c.robot.workspace_margin_mm, 0.01) << msg;
   // And the same path through with_approach: the refusal names the piece where it happens.
   auto approached = Trajectory::plan(model, c.motion, with_approach(Vec(470, 450), *circle));
   ASSERT_FALSE(approached);
   EXPECT_NE(approached.error().message.find("(piece 2 of 2, arc)"), std::string::npos) << approached.error().message;
-  // A target beyond the margin is refused as well, naming the pose.
+  // A target in the margin is refused as the target, with the nearest point it may go to
+  // (y = 840 is exactly the margin; the suggestion is a hair inside it).
   auto line = Trajectory::plan(model, c.motion, make_line(Vec(470, 450), Vec(470, 880)));
   ASSERT_FALSE(line);
-  // The first infeasible point is located to well below a millimetre (y = 840 is exactly the margin).
-  EXPECT_NE(line.error().message.find("line refused: pose (470.000, 840.000) mm at 390.000 of 430.000 mm"),
+  EXPECT_EQ(line.error().message,
+            "the target (470.000, 880.000) mm is outside the workspace: 20.000 mm from the anchor polygon's edge, in "
+            "the 60.000 mm margin kept free along it; the nearest allowed point is (470.000, 839.990) mm");
+  // Far outside: how far, without two equal numbers that read as a contradiction.
+  auto far = Trajectory::plan(model, c.motion, make_line(Vec(470, 450), Vec(470, 5000)));
+  ASSERT_FALSE(far);
+  EXPECT_NE(far.error().message.find("(470.000, 5000.000) mm is outside the workspace: beyond the anchor polygon's edge by "
+                                     "4100.000 mm (the workspace ends 60.000 mm inside it); the nearest allowed point is "
+                                     "(470.000, 839.990) mm"),
             std::string::npos)
-      << line.error().message;
+      << far.error().message;
+}
+
+TEST(Workspace, TheNearestFeasiblePoseIsNearerThanAnyOtherFeasiblePose) {
+  const Config c = default_config();
+  const RobotModel model = model_of(c);
+  for (const Vec& target : {Vec(5000, 5000), Vec(-300, 450), Vec(470, 880), Vec(30, 20), Vec(900, -800)}) {
+    const auto near = nearest_feasible_pose(model, target);
+    ASSERT_TRUE(near) << target.transpose();
+    EXPECT_TRUE(check_pose_feasible(model, *near).ok) << near->transpose();
+    // Typed back in as the message prints it (3 decimals), it is allowed too.
+    const Vec printed((*near * 1000).array().round() / 1000);
+    EXPECT_TRUE(check_pose_feasible(model, printed).ok) << printed.transpose();
+    // No feasible pose of a 5 mm grid over the frame is nearer by more than the half millimetre
+    // the search promises where tensions and cable lengths limit the region.
+    double best = 1e18;
+    for (double x = -100; x <= 1100; x += 5) {
+      for (double y = -100; y <= 1100; y += 5) {
+        if (check_pose_geometry(model, Vec(x, y)).ok && check_pose_feasible(model, Vec(x, y)).ok) {
+          best = std::min(best, (Vec(x, y) - target).norm());
+        }
+      }
+    }
+    EXPECT_LE((*near - target).norm(), best + 0.5) << target.transpose();
+  }
+  const Vec inside(470, 450);
+  EXPECT_EQ(nearest_feasible_pose(model, inside), std::optional<Vec>(inside));
 }
 
 TEST(Trajectory, TensionInfeasibleRegionIsRefusedWhole) {
@@ -365,10 +404,11 @@ TEST(Trajectory, TensionInfeasibleRegionIsRefusedWhole) {
   auto traj = Trajectory::plan(model, c.motion, *poly);
   ASSERT_FALSE(traj);
   const std::string& msg = traj.error().message;
-  EXPECT_NE(msg.find("polyline refused: pose ("), std::string::npos) << msg;
-  EXPECT_NE(msg.find("(piece 1 of 2, line) is not feasible"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("the polyline leaves the workspace at ("), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(piece 1 of 2, line): ("), std::string::npos) << msg;
+  EXPECT_NE(msg.find("cannot be held: "), std::string::npos) << msg;
   // The first infeasible point is between the start and the apex.
-  const double at_mm = std::stod(msg.substr(msg.find(" mm at ") + 7));
+  const double at_mm = std::stod(msg.substr(msg.find(" mm, ") + 5));
   EXPECT_GT(at_mm, 0.0);
   EXPECT_LT(at_mm, (apex - a).norm());
 }
