@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,12 @@ struct ProblemSetup {
 };
 
 enum class Loss { none, huber, cauchy };
+
+/// Steps only: the zero lengths that the cable travels (mm, per sample and cable, from the steps
+/// with the configured drums) imply for the given anchors, by one linear least-squares solve
+/// (travel_start.cpp); nullopt when the samples do not determine them.
+std::optional<std::array<double, kCables>> zero_lengths_from_travel(
+    const std::array<Eigen::Vector2d, kCables>& anchors, const std::vector<std::array<double, kCables>>& travel_mm);
 
 /// Residuals of one sample, in mm (not normalised), from the current parameter values.
 struct SampleResiduals {

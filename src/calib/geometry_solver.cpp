@@ -157,6 +157,15 @@ Result<GeometryParams> initial_values(const RobotConfig& robot, const DrivesConf
       }
       if (!l0.empty()) p.l0[i] = median(std::move(l0));
     }
+  } else {
+    // No camera: the travels alone give the zero lengths (the configured ones may be far off).
+    std::vector<std::array<double, kCables>> travel;
+    for (const auto& s : samples) {
+      std::array<double, kCables> t{};
+      for (int i = 0; i < kCables; ++i) t[i] = drives.direction[i] * static_cast<double>(s.steps[i]) / model0->steps_per_mm(i);
+      travel.push_back(t);
+    }
+    if (const auto l0 = detail::zero_lengths_from_travel(robot.anchors_mm, travel)) p.l0 = *l0;
   }
   DrivesConfig d = drives;
   d.length_at_zero_steps_mm = p.l0;

@@ -25,9 +25,16 @@ TEST(Workspace, EdgeMarginAndLengthLimitsAreRefusedWithReasons) {
   const RobotModel m = default_model();
   const WorkspaceCheck near_edge = check_pose_geometry(m, Eigen::Vector2d(30, 450));
   EXPECT_FALSE(near_edge.ok);
-  EXPECT_NE(near_edge.reason.find("margin 60.000 mm"), std::string::npos) << near_edge.reason;
-  EXPECT_FALSE(check_pose_geometry(m, Eigen::Vector2d(-100, 450)).ok);
-  EXPECT_FALSE(check_pose_geometry(m, Eigen::Vector2d(std::nan(""), 450)).ok);
+  EXPECT_EQ(near_edge.reason,
+            "(30.000, 450.000) mm is outside the workspace: 30.000 mm from the anchor polygon's edge, in the 60.000 mm "
+            "margin kept free along it");
+  EXPECT_EQ(near_edge.limit, WorkspaceLimit::margin);
+  const WorkspaceCheck outside = check_pose_geometry(m, Eigen::Vector2d(-100, 450));
+  EXPECT_FALSE(outside.ok);
+  EXPECT_EQ(outside.reason,
+            "(-100.000, 450.000) mm is outside the workspace: beyond the anchor polygon's edge by 100.000 mm (the "
+            "workspace ends 60.000 mm inside it)");
+  EXPECT_EQ(check_pose_geometry(m, Eigen::Vector2d(std::nan(""), 450)).limit, WorkspaceLimit::not_finite);
 
   Config c;
   default_model(&c);
@@ -35,7 +42,8 @@ TEST(Workspace, EdgeMarginAndLengthLimitsAreRefusedWithReasons) {
   const RobotModel short_cables = *RobotModel::create(c.robot, c.drives);
   const WorkspaceCheck far = check_pose_geometry(short_cables, Eigen::Vector2d(100, 100));
   EXPECT_FALSE(far.ok);
-  EXPECT_NE(far.reason.find("cable 2 length"), std::string::npos) << far.reason;
+  EXPECT_EQ(far.reason, "(100.000, 100.000) mm is outside the workspace: cable 2 would be 845.931 mm, outside [100.000, 700.000] mm");
+  EXPECT_EQ(far.limit, WorkspaceLimit::cable_length);
 }
 
 TEST(Tensions, EquilibriumWithinLimits) {
