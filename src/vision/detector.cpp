@@ -199,6 +199,7 @@ struct LandmarkDetector::Impl {
     } else {
       refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f, kLumaStepPx, sig.gsx() < 1 || sig.gsy() < 1);
     }
+    if (square_model) choose_square_sides(f, square_sx, square_sy, square_pp, camp());
     if (square_model) constrain_to_square(f, square_sx, square_sy, square_pp, camp());
     return true;
   }

@@ -718,6 +718,7 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
                   RefineScratch& scratch, SquareFit& out, double step_along_px, bool chroma_subsampled) {
   out = first;
   out.luma_profiles = {0, 0, 0, 0};
+  out.disagree = {false, false, false, false};
   SquareFit second;
   std::array<Line, 4> lines;
   // From the chroma lines (within a few 0.1 px): a luma edge farther off is another edge.
@@ -770,6 +771,19 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     // side's middle: two signals that see one edge in different places say that one of them is
     // biased (JPEG ringing, clutter next to the edge), which their spreads do not show.
     out.line_sigma_px[k] = std::hypot(std::hypot(wa * sa, wb * sb) / (wa + wb), 0.5 * disagree_px);
+  }
+  for (std::size_t k = 0; k < 4; ++k) {
+    // The luma line of a side whose luma step was measured, oriented as the chroma line.
+    Line b = lines[k];
+    const Line& a = first.lines[k];
+    if (second.contrast[k] <= 0 || second.side_profiles[k] == 0) continue;
+    if (a.nx * b.nx + a.ny * b.ny < 0) b = {-b.nx, -b.ny, -b.c};
+    const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
+                   0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
+    const double apart = std::abs((b.nx * m.x + b.ny * m.y - b.c) - (a.nx * m.x + a.ny * m.y - a.c));
+    out.disagree[k] = apart > kSideDisagreePx;
+    out.chroma_lines[k] = a;
+    out.luma_lines[k] = b;
   }
   out.luma_profiles = second.side_profiles;
   if (!finish_geometry(merged, cam, out)) out = first;

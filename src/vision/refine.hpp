@@ -39,6 +39,10 @@ struct SquareFit {
   std::array<int, 4> side_profiles{};      ///< edge profiles kept per side by its line fit
   std::array<double, 4> side_rms_px{};     ///< RMS of those edge points about the side's line
   std::array<int, 4> luma_profiles{};      ///< the same for the luma refit merged in (0: none)
+  /// The two measurements a merged side came from, where they disagree by more than
+  /// kSideDisagreePx (see choose_square_sides): the excess-red line and the luma line.
+  std::array<Line, 4> chroma_lines{}, luma_lines{};
+  std::array<bool, 4> disagree{};
   /// Why a refinement failed: the side (top, right, bottom, left; -1 none), the profiles it kept
   /// and those it had (a side too short for its profiles: both 0).
   int failed_side = -1, failed_kept = 0, failed_profiles = 0;
@@ -91,5 +95,16 @@ bool finish_geometry(const std::array<Line, 4>& lines, const CameraIntrinsics* c
 /// variance, in square-pixel coordinates (ideal x scaled by `sx`, y by `sy` about `pp`). Noise
 /// then averages over all four sides. Leaves `fit` unchanged if the result is degenerate.
 void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const CameraIntrinsics* cam);
+
+/// Two signals that see one side's edge more than kSideDisagreePx apart: one of them was taken by
+/// something beside the landmark (luma by a bar or shadow next to the edge, excess red by reddish
+/// material), and their weighted mean is wrong for both. A fronto-parallel square has equal
+/// sides, so of the combinations of each such side's two lines the one whose square is most
+/// square (top-bottom against left-right separation, in square-pixel coordinates) is taken, when
+/// it is squarer than the merged lines by more than the noise. Leaves `fit` unchanged otherwise.
+void choose_square_sides(SquareFit& fit, double sx, double sy, Point2 pp, const CameraIntrinsics* cam);
+
+/// A side's excess-red and luma lines this far apart (px, at the side's middle) disagree.
+inline constexpr double kSideDisagreePx = 0.3;
 
 }  // namespace cdpr::vision::detail

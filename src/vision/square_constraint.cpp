@@ -81,4 +81,58 @@ void constrain_to_square(SquareFit& fit, double sx, double sy, Point2 pp, const 
   fit = out;
 }
 
+namespace {
+
+// Line n . p = c of the ideal image in square-pixel coordinates q = pp + s (p - pp).
+Line to_square_px(const Line& l, double sx, double sy, Point2 pp) {
+  const double nx = l.nx / sx, ny = l.ny / sy;
+  const double c = l.c - l.nx * pp.x - l.ny * pp.y + nx * pp.x + ny * pp.y;
+  const double norm = std::hypot(nx, ny);
+  return {nx / norm, ny / norm, c / norm};
+}
+
+// How far from square four outward lines are: the top-bottom separation minus the left-right
+// one, each measured through the point o (px).
+double squareness(const std::array<Line, 4>& l, Point2 o) {
+  auto reach = [&](const Line& x) { return x.c - (x.nx * o.x + x.ny * o.y); };
+  return (reach(l[0]) + reach(l[2])) - (reach(l[1]) + reach(l[3]));
+}
+
+}  // namespace
+
+void choose_square_sides(SquareFit& fit, double sx, double sy, Point2 pp, const CameraIntrinsics* cam) {
+  // A choice must make the square squarer by more than this, px: twice the noise of a
+  // separation's difference on clean frames (~0.05 px), well below a disagreement.
+  constexpr double kMinGainPx = 0.15;
+  int nd = 0;
+  for (const bool d : fit.disagree) nd += d ? 1 : 0;
+  if (nd == 0) return;
+  const Point2 o{pp.x + sx * (fit.center_ideal.x - pp.x), pp.y + sy * (fit.center_ideal.y - pp.y)};
+  std::array<Line, 4> q, alt[2];
+  for (std::size_t k = 0; k < 4; ++k) {
+    q[k] = to_square_px(fit.lines[k], sx, sy, pp);
+    alt[0][k] = to_square_px(fit.chroma_lines[k], sx, sy, pp);
+    alt[1][k] = to_square_px(fit.luma_lines[k], sx, sy, pp);
+  }
+  const double merged = std::abs(squareness(q, o));
+  double best = merged;
+  int best_combo = -1;
+  // Each disagreeing side takes its excess-red (bit 0) or its luma line (bit 1).
+  for (int combo = 0; combo < (1 << nd); ++combo) {
+    std::array<Line, 4> t = q;
+    for (std::size_t k = 0, bit = 0; k < 4; ++k) {
+      if (fit.disagree[k]) t[k] = alt[(combo >> bit++) & 1][k];
+    }
+    const double v = std::abs(squareness(t, o));
+    if (v < best) best = v, best_combo = combo;
+  }
+  if (best_combo < 0 || best > merged - kMinGainPx) return;
+  std::array<Line, 4> lines = fit.lines;
+  for (std::size_t k = 0, bit = 0; k < 4; ++k) {
+    if (fit.disagree[k]) lines[k] = ((best_combo >> bit++) & 1) ? fit.luma_lines[k] : fit.chroma_lines[k];
+  }
+  SquareFit out = fit;
+  if (finish_geometry(lines, cam, out)) fit = out;
+}
+
 }  // namespace cdpr::vision::detail

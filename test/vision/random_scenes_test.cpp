@@ -9,7 +9,12 @@
 //   - the reported 1-sigma honest: |error| / sigma <= 3 in 99 % of frames.
 // Not all are met yet: the test asserts those that are and pins the rest where they stand.
 // The JPEGs are decoded to their native YCbCr planes (the camera's path). CDPR_RANDOM_SCENES=N
-// sets the frames per condition (default 38: 304 frames, about a minute).
+// sets the frames per condition (default 38: 304 frames, about a minute). Diagnostics:
+// CDPR_RANDOM_SCENES_CONDITION=NAME runs one condition (no pooled bounds), and
+// CDPR_RANDOM_SCENES_SIDES=FILE writes every side's signed offset from its truth (CSV: condition,
+// seed, variant own/q85/raw, landmark, side, normal offset at the side's middle px (+ outward),
+// rotation px (end-to-end difference), profiles kept, edge RMS px), to find which sides, of which
+// scenes, make up the corner RMS.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -95,6 +100,25 @@ FrameScore score(const DetectionResult& r, const sim::SceneTruth& truth, const E
   return s;
 }
 
+// Every side's signed normal offset from its truth (see the file's comment), appended to `out`.
+void write_sides(std::FILE* out, const DetectionResult& r, const sim::SceneTruth& truth, const std::string& what,
+                 const char* variant) {
+  if (!out || !r.ok) return;
+  for (const auto& t : truth.landmarks) {
+    for (const auto& l : r.landmarks) {
+      if (l.name != t.name) continue;
+      for (std::size_t k = 0; k < 4; ++k) {
+        const Eigen::Vector2d a = t.corners_px[k], b = t.corners_px[(k + 1) % 4];
+        const Eigen::Vector2d u = (b - a).normalized(), nrm{u.y(), -u.x()};
+        const double oa = nrm.dot(Eigen::Vector2d{l.corners_px[k].x, l.corners_px[k].y} - a);
+        const double ob = nrm.dot(Eigen::Vector2d{l.corners_px[(k + 1) % 4].x, l.corners_px[(k + 1) % 4].y} - b);
+        std::fprintf(out, "%s,%s,%s,%zu,%.4f,%.4f,%d,%.4f\n", what.c_str(), variant, t.name.c_str(), k, 0.5 * (oa + ob),
+                     ob - oa, l.profiles_per_side[k], l.edge_rms_px[k]);
+      }
+    }
+  }
+}
+
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -117,11 +141,15 @@ struct ConditionStats {
 
 TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   const int n = frames_per_condition();
+  const char* only = std::getenv("CDPR_RANDOM_SCENES_CONDITION");
+  const char* sides_path = std::getenv("CDPR_RANDOM_SCENES_SIDES");
+  std::FILE* sides = sides_path ? std::fopen(sides_path, "w") : nullptr;
   sim::RenderScratch scratch;
   ConditionStats pooled;
   std::printf("| condition | frames | all found | false | corner RMS px own JPEG / q85 / raw | (median frame, q85) | effector mm median / p95 / max | |err|/sigma p99 |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const SceneCondition c : sim::scene_conditions()) {
+    if (only && sim::condition_name(c) != only) continue;
     ConditionStats st;
     for (int i = 0; i < n; ++i) {
       const std::uint64_t seed = 1000 + static_cast<std::uint64_t>(i);
@@ -131,6 +159,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       auto det = LandmarkDetector::create(user_config(scene), user_intrinsics(scene));
       ASSERT_TRUE(det) << det.error().message;
       const std::string what = std::string(sim::condition_name(c)) + " seed " + std::to_string(seed);
+      const std::string csv_key = std::string(sim::condition_name(c)) + "," + std::to_string(seed);
       // The scene's own JPEG (its quality, encoder and subsampling) through the daemon's decoder.
       auto jpeg = sim::encode_jpeg(frame->image, scene.jpeg);
       ASSERT_TRUE(jpeg) << jpeg.error().message;
@@ -138,6 +167,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       ASSERT_TRUE(planes) << what;
       const DetectionResult& r_own = det->detect(planes->view());
       const FrameScore own = score(r_own, frame->truth, scene.effector_mm);
+      write_sides(sides, r_own, frame->truth, csv_key, "own");
       ++st.frames;
       st.false_landmarks += own.false_landmarks;
       if (own.all_found && own.corner_rms_px > 0.3) std::printf("  inaccurate: %s: corner RMS %.2f px\n", what.c_str(), own.corner_rms_px);
@@ -155,13 +185,17 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       ASSERT_TRUE(jpeg85) << what;
       auto planes85 = io::decode_jpeg_planes(*jpeg85);
       ASSERT_TRUE(planes85) << what;
-      const FrameScore s85 = score(det->detect(planes85->view()), frame->truth, scene.effector_mm);
+      const DetectionResult& r85 = det->detect(planes85->view());
+      write_sides(sides, r85, frame->truth, csv_key, "q85");
+      const FrameScore s85 = score(r85, frame->truth, scene.effector_mm);
       if (s85.all_found) st.corner_q85.push_back(s85.corner_rms_px);
       // Uncompressed, every 2nd frame (the BGR path).
       if (i % 2 == 0) {
         const sim::Image& im = frame->image;
         const BgrView v{im.bgr.data(), im.width, im.height, 3 * static_cast<std::ptrdiff_t>(im.width), 3};
-        const FrameScore raw = score(det->detect_bgr(v), frame->truth, scene.effector_mm);
+        const DetectionResult& rr = det->detect_bgr(v);
+        write_sides(sides, rr, frame->truth, csv_key, "raw");
+        const FrameScore raw = score(rr, frame->truth, scene.effector_mm);
         if (raw.all_found) st.corner_raw.push_back(raw.corner_rms_px);
       }
     }
@@ -200,7 +234,8 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   // Targets: every landmark found; corner RMS <= 0.12 px at q85 and <= 0.05 px uncompressed;
   // |error| / sigma <= 3 in 99 % of frames; light noise p95 <= 0.2 mm and max <= 0.3 mm, others
   // max <= 0.4 mm.
-  if (n >= 20) {
+  if (sides) std::fclose(sides);
+  if (n >= 20 && !only) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
     EXPECT_GE(pooled.found, static_cast<int>(0.9 * pooled.frames));   // 280 of 304
     EXPECT_LE(rms(pooled.corner_raw), 0.11);                           // 0.097 px

@@ -82,5 +82,46 @@ TEST(SquareConstraint, AveragesNoiseOverTheFourSides) {
   EXPECT_LT(std::sqrt(after / 200), 0.8 * std::sqrt(before / 200));
 }
 
+// A side's line moved outward by `d` px (its normal kept).
+Line pushed(const Line& l, double d) { return {l.nx, l.ny, l.c + d}; }
+
+TEST(SquareSides, TheSignalThatKeepsTheSquareSquareIsChosen) {
+  SquareFit truth;
+  ASSERT_TRUE(finish_geometry(square_lines({640.2, 360.8}, 42.5, 0.04), nullptr, truth));
+  // Right side: excess red right, luma 0.8 px out (a bar beside the edge); the merged line near
+  // luma (8 : 1 on JPEG). Bottom side: luma right, excess red 0.6 px in (reddish material).
+  SquareFit f;
+  std::array<Line, 4> merged = truth.lines;
+  merged[1] = pushed(truth.lines[1], 0.71);
+  merged[2] = pushed(truth.lines[2], -0.07);
+  ASSERT_TRUE(finish_geometry(merged, nullptr, f));
+  f.chroma_lines = truth.lines;
+  f.luma_lines = truth.lines;
+  f.luma_lines[1] = pushed(truth.lines[1], 0.8);
+  f.chroma_lines[2] = pushed(truth.lines[2], -0.6);
+  f.disagree = {false, true, true, false};
+  choose_square_sides(f, 1, 1, {0, 0}, nullptr);
+  EXPECT_LT(corner_rms(f, truth), 1e-9);
+  // Sides that agree are left as merged, even when the square is off.
+  SquareFit g;
+  ASSERT_TRUE(finish_geometry(merged, nullptr, g));
+  const SquareFit before = g;
+  g.chroma_lines = g.luma_lines = merged;
+  choose_square_sides(g, 1, 1, {0, 0}, nullptr);
+  EXPECT_LT(corner_rms(g, before), 1e-12);
+  // A choice that makes the square hardly squarer (within the noise) is not taken.
+  SquareFit h;
+  std::array<Line, 4> near = truth.lines;
+  near[1] = pushed(truth.lines[1], 0.1);
+  ASSERT_TRUE(finish_geometry(near, nullptr, h));
+  const SquareFit near_before = h;
+  h.chroma_lines = h.luma_lines = near;
+  h.chroma_lines[1] = truth.lines[1];  // 0.1 px squarer than merged
+  h.luma_lines[1] = pushed(truth.lines[1], 0.45);
+  h.disagree = {false, true, false, false};
+  choose_square_sides(h, 1, 1, {0, 0}, nullptr);
+  EXPECT_LT(corner_rms(h, near_before), 1e-12);
+}
+
 }  // namespace
 }  // namespace cdpr::vision::detail
