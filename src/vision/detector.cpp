@@ -194,6 +194,7 @@ struct LandmarkDetector::Impl {
       f = first;  // the reason it failed
       return false;
     }
+    relocate_reddish_sides(sig, cfg.edge_window_px, camp(), scratch, first, chroma_step);
     if (!cfg.refine_luma) {
       f = first;
     } else {
@@ -675,7 +676,7 @@ const DetectionResult& LandmarkDetector::detect(const YCbCrView& f) {
     return d.result;
   }
   const CrSignal cr{f.cr, chroma_per_luma(f.cr.width, f.y.width), chroma_per_luma(f.cr.height, f.y.height),
-                   f.y.width, f.y.height};
+                   f.y.width, f.y.height, f.cb};
   const LumaSignal luma{f.y};
   d.run(cr, luma, f.y.width, f.y.height, [&](CellRect r) { return d.blobs.build_from_cr(f.cr, f.cb, f.y.width, f.y.height, r); });
   return d.result;

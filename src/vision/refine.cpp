@@ -816,6 +816,116 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
   return true;
 }
 
+namespace {
+
+// Reddish material beside a landmark (orange card, wood, pink paper, a reddish pulley: excess red
+// 40-90 against the paper's ~110) is a second step of the excess red right beyond the paper's:
+// paper -> reddish -> grey. Where the reddish part ends within a few px of the edge (a thin band,
+// a disk's rim near a corner) no level beyond the edge is its own, and the excess-red line lands
+// between the two steps. Grey has no chroma, so the chroma signal normal to the reddish colour's
+// (Cr, Cb) is zero on the reddish part and on grey alike: there the paper's edge is the only step.
+// A sample beyond a side is reddish when its chroma lies off the line from grey to the paper's by
+// more than kReddishOffE (excess-red units; pink paper ~17, wood 20-30, orange card ~50 in full
+// light): a blur of the paper's edge into grey stays on that line, whatever its mix, and so does
+// JPEG's ringing of the paper's step, to a few units.
+constexpr double kReddishOffE = 10.0;
+constexpr double kReddishMinE = 15.0;        // ... and has excess red (not green, blue, purple)
+constexpr int kReddishSamples = 3;           // of kOutsideSamples x 4 per side, to call it reddish
+constexpr int kOutsideSamples = 12;          // along a side, at each distance beyond it
+constexpr double kOutsidePx[4] = {1.5, 2.5, 4.0, 6.0};
+
+// The reddish material's chroma (E, 1.402 (Cb - 128)) beyond the sides (the mean of the samples
+// farthest off the paper's line: least mixed with the paper or grey) and how many reddish
+// samples each side has; false if there are none.
+template <class Signal>
+bool outside_colours(const Signal& sig, const SquareFit& fit, double& paper_level, double reddish[2],
+                     std::array<int, 4>& count) {
+  const auto er = mix_signal(sig, 1, 0), eb = mix_signal(sig, 0, 1);
+  const Point2 c = fit.center_px;
+  double pr = 0, pb = 0;
+  for (int i = -1; i <= 1; ++i) {
+    for (int j = -1; j <= 1; ++j) {
+      double vr, vb;
+      if (!er.sample(c.x + 3 * i, c.y + 3 * j, vr) || !eb.sample(c.x + 3 * i, c.y + 3 * j, vb)) return false;
+      pr += vr / 9, pb += vb / 9;
+    }
+  }
+  paper_level = std::hypot(pr, pb);
+  if (!(paper_level > kMinContrast)) return false;
+  const double ur = pr / paper_level, ub = pb / paper_level;
+  std::array<double, 4 * 4 * kOutsideSamples * 3> smp;  // (E, Cb, off-line) of the reddish samples
+  std::size_t n = 0;
+  double off_max = 0;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Point2 a = fit.corners_px[k], b = fit.corners_px[(k + 1) % 4];
+    const double L = std::hypot(b.x - a.x, b.y - a.y);
+    const double nx = (b.y - a.y) / L, ny = -(b.x - a.x) / L;  // outward
+    count[k] = 0;
+    for (int i = 0; i < kOutsideSamples; ++i) {
+      const double t = 0.1 + 0.8 * (i + 0.5) / kOutsideSamples;
+      for (const double d : kOutsidePx) {
+        const double x = a.x + (b.x - a.x) * t + nx * d, y = a.y + (b.y - a.y) * t + ny * d;
+        double vr, vb;
+        if (!er.sample(x, y, vr) || !eb.sample(x, y, vb)) continue;
+        const double off = std::abs(ur * vb - ub * vr);
+        if (vr < kReddishMinE || off < kReddishOffE) continue;
+        smp[n] = vr, smp[n + 1] = vb, smp[n + 2] = off;
+        n += 3;
+        off_max = std::max(off_max, off);
+        ++count[k];
+      }
+    }
+  }
+  if (n == 0) return false;
+  reddish[0] = reddish[1] = 0;
+  double m = 0;
+  for (std::size_t i = 0; i < n; i += 3) {
+    if (smp[i + 2] < 0.7 * off_max) continue;
+    reddish[0] += smp[i], reddish[1] += smp[i + 1], m += 1;
+  }
+  reddish[0] /= m, reddish[1] /= m;
+  return true;
+}
+
+}  // namespace
+
+template <class Signal>
+void relocate_reddish_sides(const Signal& sig, double window_px, const CameraIntrinsics* cam, RefineScratch& scratch,
+                            SquareFit& fit, double step_px) {
+  if (!has_mix(sig)) return;
+  double paper_e = 0, red[2] = {0, 0};
+  std::array<int, 4> count{};
+  if (!outside_colours(sig, fit, paper_e, red, count)) return;
+  bool any = false;
+  for (const int c : count) any = any || c >= kReddishSamples;
+  if (!any) return;
+  // The chroma direction normal to the reddish colour's, signed so that the paper is positive.
+  const auto er = mix_signal(sig, 1, 0), eb = mix_signal(sig, 0, 1);
+  const double pr = er.at(fit.center_px.x, fit.center_px.y), pb = eb.at(fit.center_px.x, fit.center_px.y);
+  const double norm = std::hypot(red[0], red[1]);
+  double a = -red[1] / norm, b = red[0] / norm;
+  double paper_level = a * pr + b * pb;
+  if (paper_level < 0) a = -a, b = -b, paper_level = -paper_level;
+  // Paper and reddish part of about one hue (a red distractor beside it): nothing to null.
+  if (paper_level < kMinContrast + 5) return;
+  SquareFit g;
+  if (!refine_square(mix_signal(sig, a, b), fit.corners_px, window_px, cam, scratch, g, false, step_px)) return;
+  std::array<Line, 4> lines = fit.lines;
+  SquareFit out = fit;
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (count[k] < kReddishSamples) continue;
+    lines[k] = g.lines[k];
+    out.line_sigma_px[k] = g.line_sigma_px[k];
+    out.side_profiles[k] = g.side_profiles[k];
+    out.side_rms_px[k] = g.side_rms_px[k];
+  }
+  if (finish_geometry(lines, cam, out)) fit = out;
+}
+
+template void relocate_reddish_sides<CrSignal>(const CrSignal&, double, const CameraIntrinsics*, RefineScratch&,
+                                               SquareFit&, double);
+template void relocate_reddish_sides<BgrSignal>(const BgrSignal&, double, const CameraIntrinsics*, RefineScratch&,
+                                                SquareFit&, double);
 template bool refine_square<CrSignal>(const CrSignal&, const std::array<Point2, 4>&, double,
                                       const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
 template void refine_merge<LumaSignal>(const LumaSignal&, const SquareFit&, double, const CameraIntrinsics*,

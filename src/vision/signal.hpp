@@ -21,6 +21,7 @@ struct CrSignal {
   PlaneView cr;
   double rx = 1, ry = 1;  ///< chroma samples per luma pixel
   int full_width = 0, full_height = 0;
+  PlaneView cb{};  ///< the Cb plane (same size as cr), for mix_signal()
 
   bool sample(double x, double y, double& e) const {
     const double xc = (x + 0.5) * rx - 0.5, yc = (y + 0.5) * ry - 0.5;
@@ -76,10 +77,12 @@ struct LumaSignal {
 inline double bgr_luma(const std::uint8_t* p) { return 0.299 * p[2] + 0.587 * p[1] + 0.114 * p[0]; }
 inline double bgr_excess_red(const std::uint8_t* p) { return 0.701 * p[2] - 0.587 * p[1] - 0.114 * p[0]; }
 
-/// A per-pixel value of BGR pixels, sampled bilinearly: luma (BT.601) or excess red.
-template <double (*Value)(const std::uint8_t*)>
+/// A per-pixel value of BGR pixels (`Value`: double operator()(const std::uint8_t* bgr)), sampled
+/// bilinearly: luma (BT.601), excess red, or a chroma mix.
+template <class Value>
 struct BgrValueSignal {
   BgrView bgr;
+  Value value{};
 
   bool sample(double x, double y, double& e) const {
     if (!(x >= 0 && y >= 0 && x < bgr.width - 1 && y < bgr.height - 1)) return false;
@@ -91,7 +94,7 @@ struct BgrValueSignal {
     const double fx = x - x0, fy = y - y0;
     const std::uint8_t* r0 = bgr.data + static_cast<std::ptrdiff_t>(y0) * bgr.stride + 3 * x0;
     const std::uint8_t* r1 = r0 + bgr.stride;
-    const double e00 = Value(r0), e01 = Value(r0 + 3), e10 = Value(r1), e11 = Value(r1 + 3);
+    const double e00 = value(r0), e01 = value(r0 + 3), e10 = value(r1), e11 = value(r1 + 3);
     const double top = e00 + fx * (e01 - e00), bot = e10 + fx * (e11 - e10);
     return top + fy * (bot - top);
   }
@@ -99,10 +102,66 @@ struct BgrValueSignal {
   int gh() const { return bgr.height; }
   double gsx() const { return 1.0; }
   double gsy() const { return 1.0; }
-  double grid(int i, int j) const { return Value(bgr.data + static_cast<std::ptrdiff_t>(j) * bgr.stride + 3 * i); }
+  double grid(int i, int j) const { return value(bgr.data + static_cast<std::ptrdiff_t>(j) * bgr.stride + 3 * i); }
 };
 
-using BgrLumaSignal = BgrValueSignal<&bgr_luma>;
-using BgrSignal = BgrValueSignal<&bgr_excess_red>;
+struct BgrLumaValue {
+  double operator()(const std::uint8_t* p) const { return bgr_luma(p); }
+};
+struct BgrExcessRedValue {
+  double operator()(const std::uint8_t* p) const { return bgr_excess_red(p); }
+};
+/// 1.402 (a (Cr - 128) + b (Cb - 128)) of a BGR pixel: Cr - 128 = 0.713 (R - Y), Cb - 128 =
+/// 0.564 (B - Y) (see CrCbSignal).
+struct BgrCrCbValue {
+  double a = 1, b = 0;
+  double operator()(const std::uint8_t* p) const {
+    const double y = bgr_luma(p);
+    return 1.402 * (a * 0.713 * (p[2] - y) + b * 0.564 * (p[0] - y));
+  }
+};
+
+using BgrLumaSignal = BgrValueSignal<BgrLumaValue>;
+using BgrSignal = BgrValueSignal<BgrExcessRedValue>;
+using BgrCrCbSignal = BgrValueSignal<BgrCrCbValue>;
+
+/// A linear chroma signal 1.402 (a (Cr - 128) + b (Cb - 128)), (a, b) a unit vector: zero on
+/// every grey whatever (a, b), and with (a, b) normal to a colour's chroma, constant across that
+/// colour and grey too (see null_colour in refine.cpp). (1, 0) is the excess red E.
+struct CrCbSignal {
+  CrSignal c;  ///< geometry and both planes
+  double a = 1, b = 0;
+
+  bool sample(double x, double y, double& e) const {
+    const double xc = (x + 0.5) * c.rx - 0.5, yc = (y + 0.5) * c.ry - 0.5;
+    if (!(xc >= 0 && yc >= 0 && xc < c.cr.width - 1 && yc < c.cr.height - 1)) return false;
+    e = at(x, y);
+    return true;
+  }
+  double at(double x, double y) const {  // unchecked, see CrSignal::at
+    const double xc = (x + 0.5) * c.rx - 0.5, yc = (y + 0.5) * c.ry - 0.5;
+    const int x0 = static_cast<int>(xc), y0 = static_cast<int>(yc);
+    const double fx = xc - x0, fy = yc - y0;
+    auto bilinear = [&](const PlaneView& p) {
+      const std::uint8_t* r0 = p.row(y0) + x0;
+      const std::uint8_t* r1 = r0 + p.stride;
+      const double top = r0[0] + fx * (r0[1] - r0[0]), bot = r1[0] + fx * (r1[1] - r1[0]);
+      return top + fy * (bot - top) - 128.0;
+    };
+    return 1.402 * (a * bilinear(c.cr) + b * bilinear(c.cb));
+  }
+  int gw() const { return c.cr.width; }
+  int gh() const { return c.cr.height; }
+  double gsx() const { return c.rx; }
+  double gsy() const { return c.ry; }
+  double grid(int i, int j) const { return 1.402 * (a * (c.cr.row(j)[i] - 128.0) + b * (c.cb.row(j)[i] - 128.0)); }
+};
+
+/// The chroma signal (a, b) of the planes or pixels an excess-red signal reads; has_mix: whether
+/// it can be read (a CrSignal without its Cb plane cannot).
+inline CrCbSignal mix_signal(const CrSignal& s, double a, double b) { return {s, a, b}; }
+inline BgrCrCbSignal mix_signal(const BgrSignal& s, double a, double b) { return {s.bgr, BgrCrCbValue{a, b}}; }
+inline bool has_mix(const CrSignal& s) { return s.cb.data != nullptr && s.cb.width == s.cr.width && s.cb.height == s.cr.height; }
+inline bool has_mix(const BgrSignal&) { return true; }
 
 }  // namespace cdpr::vision::detail
