@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "support/closed_loop_turn.hpp"
 #include "daemon_client_support.hpp"
 #include "daemon_process_support.hpp"
 
@@ -41,6 +42,7 @@ Runs run_shapes(const std::string& url, const std::string& dir, const std::strin
 }
 
 TEST(DaemonClosedLoop, CalibrationMakesHomingAndPathsAccurate) {
+  const ClosedLoopTurn turn;  // not alongside the other long closed-loop run
   const std::string dir = testing::TempDir() + "/closed_loop";
   std::filesystem::create_directories(dir);
   const std::string url = test_lcm_url();

@@ -16,6 +16,7 @@
 #include <functional>
 #include <thread>
 
+#include "support/closed_loop_turn.hpp"
 #include "cdpr/config/config.hpp"
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/path_error.hpp"
@@ -227,6 +228,7 @@ PathErrorStats recorded_path_error(ClosedLoop& loop, const std::string& name, st
 }
 
 TEST(UvcDaemon, CalibratedCircleAndSquareWithinTheSimulatorBounds) {
+  const ClosedLoopTurn turn;  // not alongside the other long closed-loop run
   ClosedLoop loop;
   ASSERT_TRUE(loop.client);
   ASSERT_EQ(loop.send("home", {}).outcome, io::CommandOutcome::succeeded) << loop.daemon->status_line();
