@@ -26,6 +26,7 @@
 namespace {
 
 using namespace cdpr;
+using namespace cdpr::control;
 
 struct Frames {
   Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");

@@ -73,7 +73,7 @@ CableLengths lengths_of_axes(const RobotModel& m, const std::array<double, 4>& a
 
 nlohmann::json info_json(const io::GrblLink& link, const std::string& port) {
   const io::GrblBoardInfo& i = link.info();
-  const LinkSnapshot& s = link.snapshot();
+  const control::LinkSnapshot& s = link.snapshot();
   return {{"port", port},
           {"welcome", i.welcome},
           {"firmware", i.firmware},
@@ -91,19 +91,19 @@ nlohmann::json info_json(const io::GrblLink& link, const std::string& port) {
 }
 
 // Plans `path` from where the board is now, streams it, and prints the JSON report.
-void stream(Session& s, Path path, const BoardArgs& a, Context& ctx) {
-  const LinkSnapshot& snap = s.link->snapshot();
+void stream(Session& s, control::Path path, const BoardArgs& a, Context& ctx) {
+  const control::LinkSnapshot& snap = s.link->snapshot();
   if (snap.board_alarm) throw UsageError("board is in alarm: unlock it first (board.unlock_on_startup or $X)");
   const MotorSteps now_steps = steps_of_axes(s.model, snap.reported_axis_mm);
   const ForwardResult here = s.model.forward(s.model.lengths_for_steps(now_steps));
   if (!here.converged) throw UsageError("cannot tell where the effector is from the board's position");
-  auto traj = Trajectory::plan(s.model, s.cfg.motion, with_approach(here.pose_mm, path));
+  auto traj = control::Trajectory::plan(s.model, s.cfg.motion, control::with_approach(here.pose_mm, path));
   if (!traj) throw UsageError("refused before moving: " + traj.error().message);
 
   g_interrupted = false;
   auto old_int = std::signal(SIGINT, on_board_signal);
   auto old_term = std::signal(SIGTERM, on_board_signal);
-  MotionLoop loop(*s.link, s.cfg.control);
+  control::MotionLoop loop(*s.link, s.cfg.control);
   const runtime::MotionRunReport rep = runtime::run_motion(loop, traj->segments(), a.timeout_s, &g_interrupted);
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
@@ -113,7 +113,7 @@ void stream(Session& s, Path path, const BoardArgs& a, Context& ctx) {
   std::array<std::int64_t, 4> diff{};
   for (std::size_t i = 0; i < 4; ++i) diff[i] = reported_steps[i] - traj->end_steps()[i];
   const CableLengths reported = lengths_of_axes(s.model, rep.track.reported_axis_mm);
-  const LinkStats& l = rep.link;
+  const control::LinkStats& l = rep.link;
   nlohmann::json j = {
       {"ok", rep.completed},
       {"error", rep.completed ? nlohmann::json() : nlohmann::json(rep.error)},
@@ -150,7 +150,7 @@ Eigen::Vector2d finite_point(double x, double y, const char* what) {
   return Eigen::Vector2d(x, y);
 }
 
-Path need(Result<Path> p) {
+control::Path need(Result<control::Path> p) {
   if (!p) throw UsageError(p.error().message);
   return std::move(*p);
 }
@@ -199,14 +199,14 @@ void add_run_commands(CLI::App& cmd, const std::shared_ptr<BoardArgs>& a, Contex
     const Eigen::Vector2d p0 = finite_point(a->line[0], a->line[1], "line start");
     const Eigen::Vector2d p1 = finite_point(a->line[2], a->line[3], "line end");
     Session s = open_session(*a);
-    stream(s, make_line(p0, p1), *a, ctx);
+    stream(s, control::make_line(p0, p1), *a, ctx);
   });
   CLI::App* circle = run->add_subcommand("circle", "circle CX CY R (mm)");
   circle->add_option("circle", a->circle, "CX CY R")->expected(3)->required();
   circle->callback([a, &ctx] {
     const Eigen::Vector2d c = finite_point(a->circle[0], a->circle[1], "centre");
     if (!std::isfinite(a->circle[2]) || a->circle[2] <= 0) throw UsageError("radius must be a positive number");
-    Path p = need(make_circle(c, a->circle[2]));
+    control::Path p = need(control::make_circle(c, a->circle[2]));
     Session s = open_session(*a);
     stream(s, p, *a, ctx);
   });
@@ -215,16 +215,16 @@ void add_run_commands(CLI::App& cmd, const std::shared_ptr<BoardArgs>& a, Contex
   square->callback([a, &ctx] {
     const Eigen::Vector2d c = finite_point(a->square[0], a->square[1], "centre");
     if (!std::isfinite(a->square[2]) || a->square[2] <= 0) throw UsageError("side must be a positive number");
-    Path p = need(make_square(c, a->square[2]));
+    control::Path p = need(control::make_square(c, a->square[2]));
     Session s = open_session(*a);
     stream(s, p, *a, ctx);
   });
   CLI::App* path = run->add_subcommand("path", "polyline from a CSV file (header x_mm,y_mm)");
   path->add_option("file", a->path_file, "CSV file")->required();
   path->callback([a, &ctx] {
-    auto pts = read_polyline_csv(a->path_file);
+    auto pts = control::read_polyline_csv(a->path_file);
     if (!pts) throw UsageError(pts.error().message);
-    Path p = need(make_polyline(*pts));
+    control::Path p = need(control::make_polyline(*pts));
     Session s = open_session(*a);
     stream(s, p, *a, ctx);
   });
@@ -257,7 +257,7 @@ void add_board_command(CLI::App& app, Context& ctx) {
   move->callback([a, &ctx] {
     const Eigen::Vector2d target = finite_point(a->pose[0], a->pose[1], "pose");
     Session s = open_session(*a);
-    Path p = make_line(target, target);
+    control::Path p = control::make_line(target, target);
     p.name = "move";
     stream(s, p, *a, ctx);
   });

@@ -189,10 +189,10 @@ void run_command(const CtlArgs& a, Context& ctx) {
     first_number = 2;
   }
   for (std::size_t i = first_number; i < a.words.size(); ++i) req.args.push_back(number(name, a.words[i]));
-  if (auto c = parse_command(1, req.name, req.args, req.text); !c) throw UsageError(c.error().message);
+  if (auto c = control::parse_command(1, req.name, req.args, req.text); !c) throw UsageError(c.error().message);
   if (name == "path") {
     // Same host (ttl=0): a file the daemon could not read is better reported here, before sending.
-    if (auto pts = read_polyline_csv(req.text); !pts) throw UsageError(pts.error().message);
+    if (auto pts = control::read_polyline_csv(req.text); !pts) throw UsageError(pts.error().message);
   }
   if (!(a.timeout_s > 0) || !std::isfinite(a.timeout_s)) throw UsageError("--timeout-s must be a positive number");
   if (!(a.wait_timeout_s > 0) || !std::isfinite(a.wait_timeout_s)) {

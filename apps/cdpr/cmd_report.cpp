@@ -52,10 +52,10 @@ struct Run {
   std::string label;
   std::string group;
   std::string path_key;  // shape:args as normalised text; equal keys share a panel
-  Path path;
+  control::Path path;
   std::vector<Eigen::Vector2d> points;  // measured, on the shape
   std::size_t rows = 0;                 // rows in the file
-  PathErrorStats err;
+  control::PathErrorStats err;
 };
 
 std::string fmt(const char* f, double v) {
@@ -91,7 +91,7 @@ std::vector<double> numbers(const std::string& spec, const std::string& text, st
   return v;
 }
 
-Path need(Result<Path> p, const std::string& spec) {
+control::Path need(Result<control::Path> p, const std::string& spec) {
   if (!p) throw UsageError("report paths: " + spec + ": " + p.error().message);
   return std::move(*p);
 }
@@ -119,20 +119,20 @@ Run parse_run(const std::string& spec, double on_path_mm) {
   const std::string csv = spec.substr(c2 + 1);
   if (shape == "circle") {
     const auto v = numbers(spec, args, 3);
-    r.path = need(make_circle({v[0], v[1]}, v[2]), spec);
+    r.path = need(control::make_circle({v[0], v[1]}, v[2]), spec);
     r.path_key = key_of(shape, v);
   } else if (shape == "square") {
     const auto v = numbers(spec, args, 3);
-    r.path = need(make_square({v[0], v[1]}, v[2]), spec);
+    r.path = need(control::make_square({v[0], v[1]}, v[2]), spec);
     r.path_key = key_of(shape, v);
   } else if (shape == "line") {
     const auto v = numbers(spec, args, 4);
-    r.path = make_line({v[0], v[1]}, {v[2], v[3]});
+    r.path = control::make_line({v[0], v[1]}, {v[2], v[3]});
     r.path_key = key_of(shape, v);
   } else if (shape == "path") {
-    auto pts = read_polyline_csv(args);
+    auto pts = control::read_polyline_csv(args);
     if (!pts) throw UsageError("report paths: " + pts.error().message);
-    r.path = need(make_polyline(*pts), spec);
+    r.path = need(control::make_polyline(*pts), spec);
     r.path_key = "path " + std::filesystem::path(args).filename().string();
   } else {
     throw UsageError("report paths: '" + spec + "': unknown shape '" + shape + "' (circle, square, line, path)");
@@ -142,10 +142,12 @@ Run parse_run(const std::string& spec, double on_path_mm) {
   r.rows = rows->size();
   for (const auto& row : *rows) {
     if (!row.measured_valid) continue;
-    if (row.planned_valid && closest_point(r.path, {row.planned_x_mm, row.planned_y_mm}).distance_mm > on_path_mm) continue;
+    if (row.planned_valid &&
+        control::closest_point(r.path, {row.planned_x_mm, row.planned_y_mm}).distance_mm > on_path_mm)
+      continue;
     r.points.emplace_back(row.x_mm, row.y_mm);
   }
-  r.err = path_error(r.path, r.points);
+  r.err = control::path_error(r.path, r.points);
   return r;
 }
 
@@ -154,7 +156,7 @@ Run parse_run(const std::string& spec, double on_path_mm) {
 
 struct TableRow {
   std::string run, path;
-  PathErrorStats err;
+  control::PathErrorStats err;
 };
 
 std::string markdown(const std::vector<TableRow>& rows) {
@@ -188,7 +190,8 @@ std::vector<TableRow> table_rows(const std::vector<Run>& runs) {
         ++n;
         pooled.insert(pooled.end(), r.err.distance_mm.begin(), r.err.distance_mm.end());
       }
-      if (n > 1) rows.push_back({"**" + g + "** (" + std::to_string(n) + " runs)", key, summarize_distances(pooled)});
+      if (n > 1)
+        rows.push_back({"**" + g + "** (" + std::to_string(n) + " runs)", key, control::summarize_distances(pooled)});
     }
   }
   return rows;
@@ -225,7 +228,7 @@ struct Box {
   double x0, y0, x1, y1;
 };
 
-Box bounds(const Path& p) {
+Box bounds(const control::Path& p) {
   Box b{p.start_mm.x(), p.start_mm.y(), p.start_mm.x(), p.start_mm.y()};
   const double len = p.length_mm();
   const int n = std::max(8, static_cast<int>(len));
@@ -250,7 +253,7 @@ void draw_panel_title(cv::Mat& img, int x, int oy, const std::string& key, const
       if (r->group == g) pooled.insert(pooled.end(), r->err.distance_mm.begin(), r->err.distance_mm.end());
     }
     if (pooled.empty() || line_y > oy + 74) continue;
-    const PathErrorStats s = summarize_distances(pooled);
+    const control::PathErrorStats s = control::summarize_distances(pooled);
     const auto gi = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), g) - groups.begin());
     cv::circle(img, {x + 4, line_y - 4}, 4, kGroupColours[gi % std::size(kGroupColours)], cv::FILLED, cv::LINE_AA);
     text(img, g + ": RMS " + fmt("%.3f", s.rms_mm) + " mm, max " + fmt("%.3f", s.max_mm) + " mm, " +
@@ -263,7 +266,7 @@ void draw_panel_title(cv::Mat& img, int x, int oy, const std::string& key, const
 void draw_panel(cv::Mat& img, int ox, int oy, const std::string& key, const std::vector<const Run*>& runs,
                 const std::vector<std::string>& groups, double k) {
   constexpr int kPlot = 500, kLeft = 70, kTop = 90;
-  const Path& path = runs.front()->path;
+  const control::Path& path = runs.front()->path;
   const Box b = bounds(path);
   const double extent = std::max({b.x1 - b.x0, b.y1 - b.y0, 1.0});
   const double half = extent * 0.5 * 1.3;  // 15 % margin around the shape for the enlarged deviations
@@ -301,7 +304,7 @@ void draw_panel(cv::Mat& img, int ox, int oy, const std::string& key, const std:
     const auto gi = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), r->group) - groups.begin());
     const cv::Scalar col = kGroupColours[gi % std::size(kGroupColours)];
     for (const auto& p : r->points) {
-      const ClosestPoint c = closest_point(path, p);
+      const control::ClosestPoint c = control::closest_point(path, p);
       Eigen::Vector2d q = to_px(c.point_mm + k * (p - c.point_mm)) - Eigen::Vector2d(px0, py0);
       q = q.cwiseMax(-100.0).cwiseMin(kPlot + 100.0);  // far off: drawn (clipped) at the border
       cv::circle(clip, sub(q.x(), q.y()), 2 * 16, col, cv::FILLED, cv::LINE_AA, kShift);

@@ -5,8 +5,8 @@
 
 namespace cdpr {
 
-ControllerOptions controller_options(const Config& cfg) {
-  return ControllerOptions{cfg.motion, cfg.servo, cfg.control, cfg.calibration};
+control::ControllerOptions controller_options(const Config& cfg) {
+  return control::ControllerOptions{cfg.motion, cfg.servo, cfg.control, cfg.calibration};
 }
 
 namespace {

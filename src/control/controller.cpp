@@ -9,7 +9,7 @@
 #include "cdpr/calib/samples.hpp"
 #include "cdpr/robot/workspace.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 namespace {
 
@@ -693,4 +693,4 @@ void Controller::enter_fault(std::string reason) {
   if (status_.active_id != 0) finish(false, std::move(reason));
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

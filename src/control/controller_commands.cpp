@@ -3,7 +3,7 @@
 #include "cdpr/control/controller.hpp"
 #include "cdpr/control/path.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 const char* to_string(Mode m) {
   switch (m) {
@@ -95,4 +95,4 @@ void load_path_points(ControllerCommand& cmd) {
   }
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

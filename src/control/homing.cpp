@@ -5,7 +5,7 @@
 
 #include <Eigen/LU>
 
-namespace cdpr {
+namespace cdpr::control {
 
 Homing::Homing(const ServoConfig& cfg, const Eigen::Vector2d& target_mm, const Eigen::Vector2d& start_command_mm)
     : cfg_(cfg), target_mm_(target_mm), command_mm_(start_command_mm) {}
@@ -58,4 +58,4 @@ HomingState Homing::update(const Eigen::Vector2d& measured_mm, double sigma_mm) 
   return state_;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace cdpr {
+namespace cdpr::control {
 
 const char* to_string(MotionLoopState s) {
   switch (s) {
@@ -194,4 +194,4 @@ void MotionLoop::tick(double now_s) {
   update_track(now_s);
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -6,7 +6,7 @@
 
 #include "cdpr/core/units.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 namespace {
 
@@ -174,4 +174,4 @@ Path with_approach(const Eigen::Vector2d& from_mm, const Path& path) {
   return out;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -10,7 +10,7 @@
 
 #include "cdpr/control/path.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 namespace {
 
@@ -103,4 +103,4 @@ Result<std::vector<Eigen::Vector2d>> read_polyline_csv(const std::string& file) 
   return parse_polyline_csv(ss.str(), file);
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -6,7 +6,7 @@
 #include <limits>
 #include <numbers>
 
-namespace cdpr {
+namespace cdpr::control {
 
 namespace {
 
@@ -74,4 +74,4 @@ PathErrorStats path_error(const Path& path, std::span<const Eigen::Vector2d> poi
   return summarize_distances(std::move(d));
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -5,7 +5,7 @@
 
 #include "cdpr/control/trajectory_detail.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 using namespace trajectory_detail;
 
@@ -65,4 +65,4 @@ std::size_t Trajectory::segment_index_at(double t_s) const {
   return static_cast<std::size_t>(it - segments_.begin());
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -5,7 +5,7 @@
 #include "cdpr/control/trajectory_detail.hpp"
 #include "cdpr/robot/workspace.hpp"
 
-namespace cdpr::trajectory_detail {
+namespace cdpr::control::trajectory_detail {
 
 namespace {
 
@@ -85,4 +85,4 @@ Result<void> check_path_feasible(const RobotModel& model, const MotionConfig& mo
   return {};
 }
 
-}  // namespace cdpr::trajectory_detail
+}  // namespace cdpr::control::trajectory_detail

@@ -6,7 +6,7 @@
 #include "cdpr/control/trajectory_detail.hpp"
 #include "cdpr/core/units.hpp"
 
-namespace cdpr::trajectory_detail {
+namespace cdpr::control::trajectory_detail {
 
 namespace {
 
@@ -129,4 +129,4 @@ double time_at(const PieceProfile& p, double s) {
   return p.t_accel_s + p.t_cruise_s + std::min(td, p.t_decel_s);
 }
 
-}  // namespace cdpr::trajectory_detail
+}  // namespace cdpr::control::trajectory_detail

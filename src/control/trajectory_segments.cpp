@@ -9,7 +9,7 @@
 
 #include "cdpr/control/trajectory_detail.hpp"
 
-namespace cdpr::trajectory_detail {
+namespace cdpr::control::trajectory_detail {
 
 namespace {
 
@@ -148,4 +148,4 @@ Result<std::vector<CableSegment>> make_segments(const RobotModel& model, const M
   return segs;
 }
 
-}  // namespace cdpr::trajectory_detail
+}  // namespace cdpr::control::trajectory_detail

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace cdpr {
+namespace cdpr::control {
 
 void VisualServo::reset(double now_s) {
   clear_history();
@@ -119,4 +119,4 @@ ServoVerdict VisualServo::on_measurement(double frame_time_s, const Eigen::Vecto
   return ServoVerdict::applied;
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -11,6 +11,9 @@
 
 namespace cdpr::io {
 
+using control::LinkFault;
+using control::LinkState;
+
 namespace {
 
 constexpr char kReset = 0x18;

@@ -11,11 +11,13 @@ namespace {
 
 constexpr double kStateRate_hz = 100.0;
 
-bool moving_mode(Mode m) { return m == Mode::moving || m == Mode::homing || m == Mode::calibrating; }
+bool moving_mode(control::Mode m) {
+  return m == control::Mode::moving || m == control::Mode::homing || m == control::Mode::calibrating;
+}
 
 std::string under(const std::string& dir, const char* name) { return dir.empty() ? "" : dir + "/" + name; }
 
-AckSample make_ack(const ControllerCommand& c, bool accepted, bool done, bool ok, std::string reason) {
+AckSample make_ack(const control::ControllerCommand& c, bool accepted, bool done, bool ok, std::string reason) {
   AckSample a;
   a.id = c.id;
   a.name = to_string(c.kind);
@@ -26,7 +28,7 @@ AckSample make_ack(const ControllerCommand& c, bool accepted, bool done, bool ok
   return a;
 }
 
-CalibrationSample calibration_sample(const Controller& ctl, std::string source, bool applied, std::string reason) {
+CalibrationSample calibration_sample(const control::Controller& ctl, std::string source, bool applied, std::string reason) {
   CalibrationSample s;
   s.source = std::move(source);
   s.applied = applied;
@@ -50,7 +52,7 @@ CalibrationSample calibration_sample(const Controller& ctl, std::string source, 
 
 }  // namespace
 
-ControlStage::ControlStage(const Config& cfg, const RobotModel& model, MotionLink& link, Pipeline& pipeline,
+ControlStage::ControlStage(const Config& cfg, const RobotModel& model, control::MotionLink& link, Pipeline& pipeline,
                            const std::string& state_dir, bool threaded_worker)
     : link_(link),
       p_(pipeline),
@@ -63,7 +65,8 @@ ControlStage::ControlStage(const Config& cfg, const RobotModel& model, MotionLin
 
 void ControlStage::take_commands(double now_s) {
   while (p_.commands.try_pop(cmd_)) {
-    const CommandAck a = ctl_.submit(cmd_, now_s);
+    const control::CommandAck a = ctl_.submit(cmd_, now_s);
+    using control::CommandKind;
     const bool immediate = cmd_.kind == CommandKind::stop || cmd_.kind == CommandKind::estop || cmd_.kind == CommandKind::clear;
     if (!a.accepted) {
       (void)p_.acks.try_push(make_ack(cmd_, false, true, false, a.reason));
@@ -78,7 +81,7 @@ void ControlStage::take_commands(double now_s) {
   }
 }
 
-void ControlStage::report_finished(const ControllerStatus& st) {
+void ControlStage::report_finished(const control::ControllerStatus& st) {
   if (st.finished_id != 0 && st.finished_id != reported_finished_) {
     reported_finished_ = st.finished_id;
     AckSample a;
@@ -88,11 +91,11 @@ void ControlStage::report_finished(const ControllerStatus& st) {
     a.done = true;
     a.succeeded = st.finished_ok;
     a.reason = st.finished_reason;
-    if (active_kind_ == CommandKind::home) {
+    if (active_kind_ == control::CommandKind::home) {
       for (int i = 0; i < st.homing.iterations; ++i) a.error_mm.push_back(st.homing.error_mm[static_cast<std::size_t>(i)]);
     }
     (void)p_.acks.try_push(std::move(a));
-    if (active_kind_ == CommandKind::calibrate) {
+    if (active_kind_ == control::CommandKind::calibrate) {
       const bool applied = st.calibration_generation != calibration_generation_;
       (void)p_.calibrations.try_push(calibration_sample(ctl_, "calibrated", applied, applied ? "" : st.finished_reason));
     }
@@ -100,7 +103,7 @@ void ControlStage::report_finished(const ControllerStatus& st) {
   calibration_generation_ = st.calibration_generation;
 }
 
-void ControlStage::push_state(const ControllerStatus& st, std::int64_t t0_ns) {
+void ControlStage::push_state(const control::ControllerStatus& st, std::int64_t t0_ns) {
   StateSample s;
   s.utime = t0_ns / 1000;
   s.sequence = static_cast<std::int64_t>(ticks_);
@@ -117,7 +120,7 @@ void ControlStage::push_state(const ControllerStatus& st, std::int64_t t0_ns) {
   s.measurement_age_s = st.measurement_age_s;
   s.correction_mm = st.correction_mm;
   const CableLengths lengths = ctl_.model().lengths_mm(st.commanded_mm);
-  const LinkSnapshot& link_snap = link_.snapshot();
+  const control::LinkSnapshot& link_snap = link_.snapshot();
   const MotorSteps reported = ctl_.model().steps_for_axis_mm(link_snap.reported_axis_mm);
   for (std::size_t i = 0; i < kCables; ++i) {
     s.cable_length_mm[i] = lengths[static_cast<int>(i)];
@@ -139,7 +142,7 @@ void ControlStage::step(std::int64_t now_ns) {
   take_commands(now_s);
   input_.now_s = now_s;
   input_.latest = *p_.measurement.read().value;
-  const ControllerStatus& st = tick_controller(ctl_, worker_, input_);
+  const control::ControllerStatus& st = tick_controller(ctl_, worker_, input_);
   p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
   report_finished(st);
   if (ticks_++ % state_every_ == 0) push_state(st, now_ns);
@@ -148,13 +151,13 @@ void ControlStage::step(std::int64_t now_ns) {
 bool ControlStage::shutdown_step(std::int64_t now_ns) {
   if (shutdown_deadline_ns_ < 0) {
     shutdown_deadline_ns_ = now_ns + static_cast<std::int64_t>(8e9);
-    ControllerCommand stop;
-    stop.kind = CommandKind::stop;
+    control::ControllerCommand stop;
+    stop.kind = control::CommandKind::stop;
     (void)ctl_.submit(stop, static_cast<double>(now_ns) * 1e-9);
   }
-  const LinkSnapshot& ls = link_.snapshot();
+  const control::LinkSnapshot& ls = link_.snapshot();
   const bool at_rest = !moving_mode(ctl_.status().mode) && !ls.stop_in_progress && !ls.board_moving &&
-                       (link_.drained() || ls.fault != LinkFault::none);
+                       (link_.drained() || ls.fault != control::LinkFault::none);
   return at_rest || now_ns > shutdown_deadline_ns_;
 }
 

@@ -12,7 +12,7 @@ namespace cdpr::runtime {
 
 namespace {
 
-void merge(ControllerWorker::Outcome& from, ControllerInput& into) {
+void merge(ControllerWorker::Outcome& from, control::ControllerInput& into) {
   if (from.solved) into.solved = std::move(from.solved);
   if (from.written) into.calibration_written = std::move(from.written);
   from = {};
@@ -34,11 +34,11 @@ ControllerWorker::~ControllerWorker() {
   thread_.join();
 }
 
-ControllerWorker::Outcome ControllerWorker::carry_out(ControllerRequests& r) {
+ControllerWorker::Outcome ControllerWorker::carry_out(control::ControllerRequests& r) {
   Outcome out;
   if (r.solve) {
-    const SolveRequest& s = *r.solve;
-    out.solved = RequestOutcome<calib::GeometryCalibration>{
+    const control::SolveRequest& s = *r.solve;
+    out.solved = control::RequestOutcome<calib::GeometryCalibration>{
         s.id, calib::calibrate_geometry(s.robot, s.drives, s.calibration, s.samples)};
   }
   if (r.samples) {
@@ -47,12 +47,13 @@ ControllerWorker::Outcome ControllerWorker::carry_out(ControllerRequests& r) {
     }
   }
   if (r.calibration) {
-    out.written = RequestOutcome<void>{r.calibration->id, write_file_atomically(r.calibration->path, r.calibration->contents)};
+    out.written = control::RequestOutcome<void>{r.calibration->id,
+                                                write_file_atomically(r.calibration->path, r.calibration->contents)};
   }
   return out;
 }
 
-void ControllerWorker::post(ControllerRequests&& requests) {
+void ControllerWorker::post(control::ControllerRequests&& requests) {
   if (requests.empty()) return;
   if (!threaded_) {
     Outcome o = carry_out(requests);
@@ -65,6 +66,7 @@ void ControllerWorker::post(ControllerRequests&& requests) {
     // Sixteen jobs outstanding cannot happen (the controller waits for each); answer anyway so
     // it never waits for work that was not taken.
     if (!local_) local_.emplace();
+    using control::RequestOutcome;
     if (requests.solve) local_->solved = RequestOutcome<calib::GeometryCalibration>{requests.solve->id, fail("calibration worker busy")};
     if (requests.calibration) local_->written = RequestOutcome<void>{requests.calibration->id, fail("calibration worker busy")};
     return;
@@ -73,7 +75,7 @@ void ControllerWorker::post(ControllerRequests&& requests) {
   posted_.notify_one();
 }
 
-void ControllerWorker::collect(ControllerInput& in) {
+void ControllerWorker::collect(control::ControllerInput& in) {
   if (local_) {
     merge(*local_, in);
     local_.reset();
@@ -81,9 +83,10 @@ void ControllerWorker::collect(ControllerInput& in) {
   while (outcomes_.try_pop(popped_)) merge(popped_, in);
 }
 
-const ControllerStatus& tick_controller(Controller& ctl, ControllerWorker& worker, ControllerInput& in) {
+const control::ControllerStatus& tick_controller(control::Controller& ctl, ControllerWorker& worker,
+                                                control::ControllerInput& in) {
   worker.collect(in);
-  ControllerOutput out = ctl.tick(in);
+  control::ControllerOutput out = ctl.tick(in);
   in.solved.reset();
   in.calibration_written.reset();
   worker.post(std::move(out.requests));
@@ -98,7 +101,7 @@ void ControllerWorker::run() {
   name_worker_thread();
   while (true) {
     const std::uint64_t seen = posted_.load(std::memory_order_acquire);
-    if (ControllerRequests* job = jobs_.front()) {
+    if (control::ControllerRequests* job = jobs_.front()) {
       Outcome o = carry_out(*job);
       jobs_.pop();
       if (o.solved || o.written) {

@@ -191,7 +191,7 @@ std::uint64_t Daemon::control_heartbeat() const { return impl_->pipe->heartbeat.
 
 std::string Daemon::status_line() const {
   const Impl& d = *impl_;
-  std::string s = to_string(static_cast<Mode>(d.pipe->mode.load()));
+  std::string s = to_string(static_cast<control::Mode>(d.pipe->mode.load()));
   s.append(", ");
   s.append(std::to_string(d.pipe->frames_processed.load())).append(" frames measured, camera ");
   s.append(d.camera_text.get()).append(", link ").append(d.link_status.get());

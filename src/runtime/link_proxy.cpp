@@ -7,6 +7,9 @@
 
 namespace cdpr::runtime {
 
+using control::LinkFault;
+using control::LinkState;
+
 LinkProxy::LinkProxy(LinkChannel& channel, double clear_timeout_s)
     : channel_(channel), clear_timeout_s_(clear_timeout_s) {
   refresh_view();

@@ -6,6 +6,11 @@
 
 namespace cdpr::runtime {
 
+using control::LinkFault;
+using control::LinkSnapshot;
+using control::LinkState;
+using control::MotionLink;
+
 // link thread
 void Daemon::Impl::run_link() {
   name_this_thread("cdpr-link");

@@ -8,10 +8,10 @@ namespace {
 
 double now_s() { return static_cast<double>(io::monotonic_now_ns()) * 1e-9; }
 
-MotionRunReport report(const MotionLoop& loop, std::string error) {
+MotionRunReport report(const control::MotionLoop& loop, std::string error) {
   MotionRunReport rep;
   rep.state = loop.state();
-  rep.completed = loop.state() == MotionLoopState::done;
+  rep.completed = loop.state() == control::MotionLoopState::done;
   rep.error = std::move(error);
   rep.fault = loop.link().snapshot().fault;
   rep.track = loop.track();
@@ -21,7 +21,7 @@ MotionRunReport report(const MotionLoop& loop, std::string error) {
 
 }  // namespace
 
-MotionRunReport run_motion(MotionLoop& loop, std::span<const CableSegment> segments, double timeout_s,
+MotionRunReport run_motion(control::MotionLoop& loop, std::span<const control::CableSegment> segments, double timeout_s,
                            const std::atomic<bool>* cancel) {
   FixedRateLoop rate(loop.control().loop_rate_hz);
   if (auto r = loop.start(segments); !r) {
@@ -35,7 +35,7 @@ MotionRunReport run_motion(MotionLoop& loop, std::span<const CableSegment> segme
   bool cancelled = false;
   double fault_since_s = -1;
   std::string stuck;
-  const MotionLink& link = loop.link();
+  const control::MotionLink& link = loop.link();
   while (true) {
     rate.wait_next();
     const double now = now_s();
@@ -49,12 +49,12 @@ MotionRunReport run_motion(MotionLoop& loop, std::span<const CableSegment> segme
     }
     loop.tick(now);
     rate.work_done();
-    const MotionLoopState state = loop.state();
-    if (state == MotionLoopState::done || state == MotionLoopState::stopped) break;
+    const control::MotionLoopState state = loop.state();
+    if (state == control::MotionLoopState::done || state == control::MotionLoopState::stopped) break;
     // After a fault the link may still be bringing the board to rest (hold, then reset): keep
     // servicing it until that is over (a silent board ends it through the response timeout).
-    if (state == MotionLoopState::fault && !link.snapshot().stop_in_progress) break;
-    if (state == MotionLoopState::fault && fault_since_s < 0) fault_since_s = now;
+    if (state == control::MotionLoopState::fault && !link.snapshot().stop_in_progress) break;
+    if (state == control::MotionLoopState::fault && fault_since_s < 0) fault_since_s = now;
     if (fault_since_s >= 0 && now - fault_since_s > 30.0) break;
     // A stop that cannot complete (board gone quiet) ends as a fault through the link's timeout.
     if (timed_out && now - t0 > timeout_s + 30.0) {

@@ -201,8 +201,8 @@ class Telemetry {
       return;
     }
     RecentCommands::Entry& entry = recent_.add(msg->id);
-    auto cmd = parse_command(msg->id, msg->name, msg->args, msg->text);
-    if (cmd) load_path_points(*cmd);  // the file is read here, not on the control thread
+    auto cmd = control::parse_command(msg->id, msg->name, msg->args, msg->text);
+    if (cmd) control::load_path_points(*cmd);  // the file is read here, not on the control thread
     AckSample refusal;
     refusal.id = msg->id;
     refusal.name = msg->name.substr(0, 64);  // untrusted: the ack echoes a bounded name

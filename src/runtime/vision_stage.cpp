@@ -8,7 +8,7 @@ namespace cdpr::runtime {
 namespace {
 
 void fill_landmarks(LandmarksSample& s, const vision::DetectionResult& r, const io::FrameBuffer& buf,
-                    const EffectorMeasurement& m) {
+                    const control::EffectorMeasurement& m) {
   s.utime = io::monotonic_now_ns() / 1000;
   s.frame_utime = buf.capture_ns / 1000;
   s.frame_sequence = static_cast<std::int64_t>(buf.sequence);
@@ -42,7 +42,7 @@ bool VisionStage::step() {
   p_.vision_stats.record(vision_s);
   p_.frames_processed.fetch_add(1, std::memory_order_relaxed);
 
-  EffectorMeasurement& m = p_.measurement.write_slot();
+  control::EffectorMeasurement& m = p_.measurement.write_slot();
   m.generation = ++generation_;
   m.frame_time_s = static_cast<double>(buf.capture_ns) * 1e-9;
   m.found = r.ok && r.has_effector;

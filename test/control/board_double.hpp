@@ -18,7 +18,7 @@
 
 namespace cdpr::test {
 
-class BoardDouble : public MotionLink {
+class BoardDouble : public control::MotionLink {
  public:
   explicit BoardDouble(const double* now_s) : now_s_(now_s) {}
   void poll() override {
@@ -44,11 +44,14 @@ class BoardDouble : public MotionLink {
       queue_.pop_front();
       ++snap_.stats.acks_ok;
     }
-    snap_.state = snap_.fault != LinkFault::none ? LinkState::fault : queue_.empty() ? LinkState::idle : LinkState::running;
+    using control::LinkState;
+    snap_.state = snap_.fault != control::LinkFault::none ? LinkState::fault
+                  : queue_.empty()                        ? LinkState::idle
+                                                          : LinkState::running;
     snap_.lines_pending = queue_.size();
   }
   Result<void> queue_move(const std::array<double, 4>& axis_mm, double feed_mm_min) override {
-    if (snap_.fault != LinkFault::none) return fail("link fault");
+    if (snap_.fault != control::LinkFault::none) return fail("link fault");
     if (!(feed_mm_min > 0)) return fail("bad feed");
     queue_.push_back({axis_mm, false, feed_mm_min});
     snap_.lines_pending = queue_.size();
@@ -66,24 +69,24 @@ class BoardDouble : public MotionLink {
   void stop() override { queue_.clear(); }
   void emergency_stop() override {
     queue_.clear();
-    snap_.fault = LinkFault::emergency_stop;
+    snap_.fault = control::LinkFault::emergency_stop;
     snap_.fault_reason = "emergency stop";
   }
   Result<void> clear_fault() override {
-    snap_.fault = LinkFault::none;
+    snap_.fault = control::LinkFault::none;
     snap_.fault_reason.clear();
     return {};
   }
-  const LinkSnapshot& snapshot() const override { return snap_; }
-  void raise(LinkFault f, std::string why) {
+  const control::LinkSnapshot& snapshot() const override { return snap_; }
+  void raise(control::LinkFault f, std::string why) {
     snap_.fault = f;
     snap_.fault_reason = std::move(why);
   }
 
   int moves = 0;
-  LinkSnapshot snap_ = [] {
-    LinkSnapshot s;
-    s.state = LinkState::idle;
+  control::LinkSnapshot snap_ = [] {
+    control::LinkSnapshot s;
+    s.state = control::LinkState::idle;
     s.position_valid = true;
     return s;
   }();
@@ -110,10 +113,10 @@ class CameraDouble {
   /// One control tick at `now_s`: captures a frame when one is due (if `on`), delivers those
   /// old enough, returns the latest delivered measurement.
   template <class TruePose>
-  const EffectorMeasurement& step(double now_s, TruePose&& true_pose, bool on = true) {
+  const control::EffectorMeasurement& step(double now_s, TruePose&& true_pose, bool on = true) {
     if (on && now_s >= next_frame_s_) {
       next_frame_s_ += 1.0 / 30;
-      EffectorMeasurement f;
+      control::EffectorMeasurement f;
       f.generation = ++generation_;
       f.frame_time_s = now_s;
       f.found = true;
@@ -127,15 +130,15 @@ class CameraDouble {
     }
     return latest_;
   }
-  const EffectorMeasurement& latest() const { return latest_; }
+  const control::EffectorMeasurement& latest() const { return latest_; }
 
  private:
   std::mt19937 rng_;
   std::normal_distribution<double> noise_{0.0, 0.03};
   std::uint64_t generation_ = 0;
   double next_frame_s_ = 0;
-  EffectorMeasurement latest_;
-  std::deque<EffectorMeasurement> in_flight_;
+  control::EffectorMeasurement latest_;
+  std::deque<control::EffectorMeasurement> in_flight_;
 };
 
 }  // namespace cdpr::test

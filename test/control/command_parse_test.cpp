@@ -7,7 +7,7 @@
 
 #include "cdpr/control/controller.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 TEST(CommandParse, UnknownNameIsEchoedAtMost64Characters) {
@@ -24,4 +24,4 @@ TEST(CommandParse, UnknownNameIsEchoedAtMost64Characters) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -17,7 +17,7 @@
 #include "cdpr/runtime/controller_worker.hpp"
 #include "cdpr/sim/sim_robot.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 struct Landing {
@@ -313,4 +313,4 @@ TEST(ControllerSimPlant, CircleAndSquareWithTheVisualCorrectionAfterCalibration)
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

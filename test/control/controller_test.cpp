@@ -13,7 +13,7 @@
 #include "cdpr/runtime/controller_worker.hpp"
 #include "board_double.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 using test::BoardDouble;
@@ -254,4 +254,4 @@ TEST(Controller, CalibrationInTheLoopAppliesAModelThatHomesFaster) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -9,7 +9,7 @@
 #include "cdpr/control/motion_loop.hpp"
 #include "cdpr/runtime/motion_run.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 // A board that executes `per_poll` lines per poll() and reports the last executed target.
@@ -201,4 +201,4 @@ TEST(MotionLoop, EmptyPathCompletesAtOnce) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -128,4 +128,4 @@ TEST(PathError, NoPointsAndEmptyPath) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -11,7 +11,7 @@
 #include "cdpr/core/units.hpp"
 #include "support/temp_dir.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 using Vec = Eigen::Vector2d;
@@ -135,4 +135,4 @@ TEST(Path, SquarePolylineAndApproach) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -13,7 +13,7 @@
 #include "cdpr/core/units.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 // Commanded pose -> steps through the nominal model -> true pose through the true geometry.
@@ -180,4 +180,4 @@ TEST(VisualServo, SaturatesInsteadOfChasingABadModel) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

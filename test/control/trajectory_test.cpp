@@ -17,7 +17,7 @@
 #include "cdpr/robot/tensions.hpp"
 #include "cdpr/robot/workspace.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 namespace {
 
 using Vec = Eigen::Vector2d;
@@ -511,4 +511,4 @@ TEST(Trajectory, RandomMovesLandOnTheirTargets) {
 }
 
 }  // namespace
-}  // namespace cdpr
+}  // namespace cdpr::control

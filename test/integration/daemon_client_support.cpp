@@ -51,18 +51,18 @@ std::vector<Eigen::Vector2d> recorded_points(const std::string& csv_path) {
 }
 
 namespace {
-PathErrors errors_to(const Path& path, const std::vector<Eigen::Vector2d>& points) {
-  const PathErrorStats st = path_error(path, points);
+PathErrors errors_to(const control::Path& path, const std::vector<Eigen::Vector2d>& points) {
+  const control::PathErrorStats st = control::path_error(path, points);
   return PathErrors{static_cast<int>(st.count), st.rms_mm, st.max_mm};
 }
 }  // namespace
 
 PathErrors circle_errors(const std::vector<Eigen::Vector2d>& points, Eigen::Vector2d center_mm, double radius_mm) {
-  return errors_to(*make_circle(center_mm, radius_mm), points);
+  return errors_to(*control::make_circle(center_mm, radius_mm), points);
 }
 
 PathErrors square_errors(const std::vector<Eigen::Vector2d>& points, Eigen::Vector2d center_mm, double side_mm) {
-  return errors_to(*make_square(center_mm, side_mm), points);
+  return errors_to(*control::make_square(center_mm, side_mm), points);
 }
 
 }  // namespace cdpr::test

@@ -3,6 +3,14 @@
 #include "grbl_fixture.hpp"
 
 namespace cdpr::test {
+
+using control::LinkFault;
+using control::LinkState;
+using control::MotionLoop;
+using control::MotionLoopState;
+using control::Trajectory;
+using control::make_circle;
+using control::make_square;
 namespace {
 
 bool board_comes_to_rest(sim::GrblSim& sim) {

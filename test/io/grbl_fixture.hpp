@@ -69,9 +69,9 @@ inline Rig make_rig(bool classic, double garbage_rate = 0.0) {
   return Rig{cfg, model, std::move(*sim), link ? std::move(*link) : nullptr};
 }
 
-inline Trajectory plan(const Rig& r, Result<Path> path) {
+inline control::Trajectory plan(const Rig& r, Result<control::Path> path) {
   EXPECT_TRUE(path.has_value());
-  auto t = Trajectory::plan(r.model, r.cfg.motion, with_approach(r.model.home_mm(), *path));
+  auto t = control::Trajectory::plan(r.model, r.cfg.motion, control::with_approach(r.model.home_mm(), *path));
   EXPECT_TRUE(t.has_value()) << (t ? "" : t.error().message);
   return std::move(*t);
 }

@@ -23,16 +23,17 @@ TEST_P(Stream, EndsOnCommandedLengthsWithEveryLineAcknowledged) {
   ASSERT_NE(r.link, nullptr);
   EXPECT_EQ(r.link->info().rx_buffer_bytes, c.classic ? 127u : 1023u);
   const Eigen::Vector2d centre = r.model.home_mm();
-  const Trajectory traj = c.square ? plan(r, make_square(centre, 100.0)) : plan(r, make_circle(centre, 50.0));
+  const control::Trajectory traj =
+      c.square ? plan(r, control::make_square(centre, 100.0)) : plan(r, control::make_circle(centre, 50.0));
   ASSERT_GT(traj.segments().size(), 20u);
 
-  const LinkStats before = r.link->snapshot().stats;  // start-up sent $I
-  MotionLoop loop(*r.link, r.cfg.control);
+  const control::LinkStats before = r.link->snapshot().stats;  // start-up sent $I
+  control::MotionLoop loop(*r.link, r.cfg.control);
   const runtime::MotionRunReport rep = runtime::run_motion(loop, traj.segments(), 60.0);
   ASSERT_TRUE(rep.completed) << rep.error;
 
   // Acknowledgements: every sent line answered by exactly one ok, none unmatched or lost.
-  const LinkStats& s = rep.link;
+  const control::LinkStats& s = rep.link;
   EXPECT_EQ(s.lines_sent, s.lines_queued);
   EXPECT_EQ(s.acks_ok, s.lines_sent);
   EXPECT_EQ(s.acks_error, 0u);

@@ -12,14 +12,14 @@ namespace cdpr::runtime {
 namespace {
 
 // A link that executes moves at once when told to (drain()).
-class FakeLink final : public MotionLink {
+class FakeLink final : public control::MotionLink {
  public:
   void poll() override { ++polls; }
   Result<void> queue_move(const std::array<double, 4>& axis_mm, double) override {
-    if (snap_.fault != LinkFault::none) return fail("faulted");
+    if (snap_.fault != control::LinkFault::none) return fail("faulted");
     moves.push_back(axis_mm[0]);
     ++snap_.lines_pending;
-    snap_.state = LinkState::running;
+    snap_.state = control::LinkState::running;
     return {};
   }
   Result<void> queue_wait_idle() override {
@@ -33,31 +33,31 @@ class FakeLink final : public MotionLink {
   void stop() override {
     ++stops;
     snap_.lines_pending = 0;
-    snap_.state = LinkState::idle;
+    snap_.state = control::LinkState::idle;
   }
   void emergency_stop() override {
-    snap_.fault = LinkFault::emergency_stop;
+    snap_.fault = control::LinkFault::emergency_stop;
     snap_.fault_reason = "emergency stop requested by the host";
-    snap_.state = LinkState::fault;
+    snap_.state = control::LinkState::fault;
   }
   Result<void> clear_fault() override {
     if (!clear_works) return fail("board still in alarm");
-    snap_.fault = LinkFault::none;
+    snap_.fault = control::LinkFault::none;
     snap_.fault_reason.clear();
-    snap_.state = LinkState::idle;
+    snap_.state = control::LinkState::idle;
     return {};
   }
-  const LinkSnapshot& snapshot() const override { return snap_; }
-  FakeLink() { snap_.state = LinkState::idle; }
+  const control::LinkSnapshot& snapshot() const override { return snap_; }
+  FakeLink() { snap_.state = control::LinkState::idle; }
   void drain() {
     snap_.lines_pending = 0;
-    snap_.state = LinkState::idle;
+    snap_.state = control::LinkState::idle;
   }
 
   std::vector<double> moves;
   int waits = 0, holds = 0, resumes = 0, stops = 0, polls = 0;
   bool clear_works = true;
-  LinkSnapshot snap_;
+  control::LinkSnapshot snap_;
 };
 
 TEST(LinkProxy, MovesArriveInOrderAndCountAsPendingUntilExecuted) {
@@ -77,7 +77,7 @@ TEST(LinkProxy, MovesArriveInOrderAndCountAsPendingUntilExecuted) {
   EXPECT_FALSE(proxy.drained());
   EXPECT_EQ(proxy.snapshot().lines_pending, 3u);
   EXPECT_EQ(proxy.queue_space(), space - 3);
-  EXPECT_EQ(proxy.snapshot().state, LinkState::running);
+  EXPECT_EQ(proxy.snapshot().state, control::LinkState::running);
   EXPECT_EQ(service.service_once(), 3);
   EXPECT_EQ(real.moves, (std::vector<double>{1, 2}));
   EXPECT_EQ(real.waits, 1);
@@ -87,7 +87,7 @@ TEST(LinkProxy, MovesArriveInOrderAndCountAsPendingUntilExecuted) {
   service.service_once();
   proxy.poll();
   EXPECT_TRUE(proxy.drained());
-  EXPECT_EQ(proxy.snapshot().state, LinkState::idle);
+  EXPECT_EQ(proxy.snapshot().state, control::LinkState::idle);
 }
 
 TEST(LinkProxy, StopAndEmergencyStopShowAtOnce) {
@@ -107,11 +107,11 @@ TEST(LinkProxy, StopAndEmergencyStopShowAtOnce) {
   ASSERT_TRUE(proxy.queue_move({1, 0, 0, 0}, 100));
 
   proxy.emergency_stop();
-  EXPECT_EQ(proxy.snapshot().fault, LinkFault::emergency_stop);
+  EXPECT_EQ(proxy.snapshot().fault, control::LinkFault::emergency_stop);
   EXPECT_FALSE(proxy.queue_move({2, 0, 0, 0}, 100));
   service.service_once();
   proxy.poll();
-  EXPECT_EQ(proxy.snapshot().fault, LinkFault::emergency_stop);
+  EXPECT_EQ(proxy.snapshot().fault, control::LinkFault::emergency_stop);
   EXPECT_EQ(proxy.snapshot().fault_reason, "emergency stop requested by the host");
 }
 
@@ -123,7 +123,7 @@ TEST(LinkProxy, ClearFaultWaitsForTheLinkThreadsAnswer) {
   service.service_once();
   LinkProxy proxy(ch, 2.0);
   proxy.poll();
-  ASSERT_EQ(proxy.snapshot().fault, LinkFault::emergency_stop);
+  ASSERT_EQ(proxy.snapshot().fault, control::LinkFault::emergency_stop);
   std::atomic<bool> stop{false};
   std::thread link_thread([&] {
     while (!stop.load()) {
@@ -147,7 +147,7 @@ TEST(LinkProxy, ClearFaultWaitsForTheLinkThreadsAnswer) {
   });
   EXPECT_TRUE(proxy.clear_fault());
   proxy.poll();
-  EXPECT_EQ(proxy.snapshot().fault, LinkFault::none);
+  EXPECT_EQ(proxy.snapshot().fault, control::LinkFault::none);
   stop.store(true);
   link_thread2.join();
 }

@@ -67,10 +67,10 @@ class LockGate {
 };
 
 // Executes every move at once and reports it as the position (fixed storage, no allocation).
-class InstantLink final : public MotionLink {
+class InstantLink final : public control::MotionLink {
  public:
   InstantLink() {
-    snap_.state = LinkState::idle;
+    snap_.state = control::LinkState::idle;
     snap_.position_valid = true;
   }
   void poll() override { ++snap_.stats.status_reports; }
@@ -88,10 +88,10 @@ class InstantLink final : public MotionLink {
   void stop() override {}
   void emergency_stop() override {}
   Result<void> clear_fault() override { return {}; }
-  const LinkSnapshot& snapshot() const override { return snap_; }
+  const control::LinkSnapshot& snapshot() const override { return snap_; }
 
  private:
-  LinkSnapshot snap_;
+  control::LinkSnapshot snap_;
 };
 
 // The simulated camera's MJPEG frames, decoded as a webcam's are (io::MjpegDecoder), stamped
@@ -162,11 +162,11 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
     now_ns += 2'000'000;
   };
   for (int k = 0; k < 200; ++k) step(k);  // warm up: tracking found, first status
-  auto c = parse_command(1, "circle", std::vector<double>{470, 450, 50}, "");
+  auto c = control::parse_command(1, "circle", std::vector<double>{470, 450, 50}, "");
   ASSERT_TRUE(c);
   ASSERT_TRUE(pipe.commands.try_push(*c));  // as the telemetry thread hands it over
   for (int k = 0; k < 200; ++k) step(k);    // planned (that allocates: command handling), streaming
-  ASSERT_EQ(control.controller().status().mode, Mode::moving) << control.controller().status().finished_reason;
+  ASSERT_EQ(control.controller().status().mode, control::Mode::moving) << control.controller().status().finished_reason;
   long allocations = 0, locks = 0;
   {
     const test::AllocationGate gate;
@@ -175,7 +175,7 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
     allocations = gate.count();
     locks = lock_gate.count();
   }
-  EXPECT_EQ(control.controller().status().mode, Mode::moving) << control.controller().status().fault_reason;
+  EXPECT_EQ(control.controller().status().mode, control::Mode::moving) << control.controller().status().fault_reason;
   EXPECT_EQ(frames_missed, 0);
   EXPECT_GT(pipe.frames_processed.load(), 25u);
   EXPECT_GT(control.controller().status().measurement_generation, 15u);

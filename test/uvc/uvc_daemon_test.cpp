@@ -214,7 +214,8 @@ TEST(UvcDaemon, HomesTheRobotSeenThroughTheEmulatedCamera) {
 
 // The closed-loop acceptance run of the simulator (home, calibrate, home, circle, square) with
 // every frame going through V4L2 -> MJPEG -> vision, within the same bounds after calibration.
-PathErrorStats recorded_path_error(ClosedLoop& loop, const std::string& name, std::vector<double> args, const Path& path) {
+control::PathErrorStats recorded_path_error(ClosedLoop& loop, const std::string& name, std::vector<double> args,
+                                            const control::Path& path) {
   std::vector<io::RecordRow> rows;
   const io::CommandWaitOptions wait{.ack_timeout_s = 10, .retransmit_s = 0.3, .wait_done = true, .done_timeout_s = 120};
   auto r = loop.client->send({name, std::move(args), ""}, wait, 0, &rows);
@@ -223,7 +224,7 @@ PathErrorStats recorded_path_error(ClosedLoop& loop, const std::string& name, st
   for (const auto& row : rows) {
     if (row.measured_valid) points.emplace_back(row.x_mm, row.y_mm);
   }
-  return path_error(path, points);
+  return control::path_error(path, points);
 }
 
 TEST(UvcDaemon, CalibratedCircleAndSquareWithinTheSimulatorBounds) {
@@ -240,13 +241,15 @@ TEST(UvcDaemon, CalibratedCircleAndSquareWithinTheSimulatorBounds) {
   EXPECT_LE(home.error_mm.size(), 3u);
   EXPECT_LE(home.error_mm.back(), 0.1);
   ASSERT_EQ(loop.send("goto", {520, 450}).outcome, io::CommandOutcome::succeeded);
-  const PathErrorStats circle = recorded_path_error(loop, "circle", {470, 450, 50}, *make_circle({470, 450}, 50));
+  const control::PathErrorStats circle =
+      recorded_path_error(loop, "circle", {470, 450, 50}, *control::make_circle({470, 450}, 50));
   ASSERT_EQ(loop.send("goto", {420, 400}).outcome, io::CommandOutcome::succeeded);
-  const PathErrorStats square = recorded_path_error(loop, "square", {470, 450, 100}, *make_square({470, 450}, 100));
+  const control::PathErrorStats square =
+      recorded_path_error(loop, "square", {470, 450, 100}, *control::make_square({470, 450}, 100));
   std::printf("[ measured ] through V4L2 after calibration (camera-measured): circle RMS %.3f max %.3f mm (%zu frames), "
               "square RMS %.3f max %.3f mm (%zu frames)\n",
               circle.rms_mm, circle.max_mm, circle.count, square.rms_mm, square.max_mm, square.count);
-  for (const PathErrorStats* e : {&circle, &square}) {
+  for (const control::PathErrorStats* e : {&circle, &square}) {
     EXPECT_GT(e->count, 30u);
     EXPECT_LE(e->rms_mm, 0.3);
     EXPECT_LE(e->max_mm, 0.6);

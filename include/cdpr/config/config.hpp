@@ -21,7 +21,9 @@
 
 namespace cdpr {
 
+namespace control {
 struct ControllerOptions;
+}  // namespace control
 
 struct Config {
   std::string source_file;       ///< the main config file, as given
@@ -47,6 +49,6 @@ Config load_config(const std::string& path);
 Config parse_config(const std::string& yaml_text, const std::string& name, const std::string& dir = ".");
 
 /// The sections of `cfg` the controller reads (control/controller.hpp).
-ControllerOptions controller_options(const Config& cfg);
+control::ControllerOptions controller_options(const Config& cfg);
 
 }  // namespace cdpr

@@ -37,7 +37,7 @@
 #include "cdpr/control/visual_servo.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 enum class Mode { idle, calibrating, homing, moving, holding, fault };
 const char* to_string(Mode m);
@@ -273,4 +273,4 @@ class Controller {
   bool pose_synced_ = false;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::control

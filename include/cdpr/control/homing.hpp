@@ -17,7 +17,7 @@
 
 #include "cdpr/control/servo_options.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 enum class HomingState { moving, done, failed };
 
@@ -59,4 +59,4 @@ class Homing {
   std::string_view failure_;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::control

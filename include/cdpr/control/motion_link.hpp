@@ -15,7 +15,7 @@
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/cable_count.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 enum class LinkState {
   disconnected,  ///< no board (port closed or gone)
@@ -131,4 +131,4 @@ inline const char* to_string(LinkFault f) {
   return "?";
 }
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -19,7 +19,7 @@
 #include "cdpr/control/motion_link.hpp"
 #include "cdpr/control/trajectory.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 enum class MotionLoopState { idle, streaming, finishing, stopping, done, stopped, fault };
 const char* to_string(MotionLoopState s);
@@ -82,4 +82,4 @@ class MotionLoop {
   std::atomic<bool> clear_req_{false};
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::control

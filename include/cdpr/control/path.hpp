@@ -11,7 +11,7 @@
 
 #include "cdpr/core/result.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 enum class PathPieceKind { line, arc };
 
@@ -73,4 +73,4 @@ Path with_approach(const Eigen::Vector2d& from_mm, const Path& path);
 Result<std::vector<Eigen::Vector2d>> parse_polyline_csv(const std::string& text, const std::string& name);
 Result<std::vector<Eigen::Vector2d>> read_polyline_csv(const std::string& file);
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -14,7 +14,7 @@
 
 #include "cdpr/control/path.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 /// The closest point of `path` to a point, and its distance.
 struct ClosestPoint {
@@ -40,4 +40,4 @@ PathErrorStats path_error(const Path& path, std::span<const Eigen::Vector2d> poi
 /// RMS / max / mean over already computed distances (pooling several runs).
 PathErrorStats summarize_distances(std::vector<double> distance_mm);
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -32,7 +32,7 @@
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/robot_model.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 /// The planned state at one time.
 struct TrajectorySample {
@@ -109,4 +109,4 @@ class Trajectory {
   double duration_s_ = 0;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::control

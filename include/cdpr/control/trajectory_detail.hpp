@@ -6,7 +6,7 @@
 
 #include "cdpr/control/trajectory.hpp"
 
-namespace cdpr::trajectory_detail {
+namespace cdpr::control::trajectory_detail {
 
 /// Trapezoidal profiles of every piece, with corner speeds (see trajectory.hpp). Fails on
 /// non-positive limits.
@@ -36,4 +36,4 @@ double chord_deviation_mm(const RobotModel& model, const CableLengths& from, con
                           const Eigen::Vector2d& guess_mm, const PathPiece& piece, double s0_mm, double s1_mm,
                           int samples);
 
-}  // namespace cdpr::trajectory_detail
+}  // namespace cdpr::control::trajectory_detail

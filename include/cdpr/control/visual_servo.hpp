@@ -22,7 +22,7 @@
 
 #include "cdpr/control/servo_options.hpp"
 
-namespace cdpr {
+namespace cdpr::control {
 
 enum class ServoVerdict { applied, outlier, too_old, no_history };
 
@@ -101,4 +101,4 @@ class VisualServo {
   ServoStats stats_;
 };
 
-}  // namespace cdpr
+}  // namespace cdpr::control

@@ -47,7 +47,7 @@ struct GrblBoardInfo {
   bool started_in_alarm = false;
 };
 
-class GrblLink final : public MotionLink {
+class GrblLink final : public control::MotionLink {
  public:
   /// Opens `board.port` at `board.baud` and brings the board up (see above). Fails with a one-line
   /// reason: port missing, no welcome within the response timeout, fewer axes than cables, ...
@@ -82,7 +82,7 @@ class GrblLink final : public MotionLink {
   void stop() override;
   void emergency_stop() override;
   Result<void> clear_fault() override;
-  const LinkSnapshot& snapshot() const override { return snap_; }
+  const control::LinkSnapshot& snapshot() const override { return snap_; }
 
 
  private:
@@ -94,7 +94,7 @@ class GrblLink final : public MotionLink {
   void handle_alarm(int code);
   void send_pending();
   Result<void> write_realtime(char byte);
-  void latch_fault(LinkFault kind, std::string reason, bool stop_motion);
+  void latch_fault(control::LinkFault kind, std::string reason, bool stop_motion);
   void begin_stop_sequence();
   void discard_all();
   void lose_port(const std::string& why);
@@ -111,7 +111,7 @@ class GrblLink final : public MotionLink {
   ControlConfig control_;
   GrblBoardInfo info_;
   GrblStatus status_;
-  LinkSnapshot snap_;
+  control::LinkSnapshot snap_;
   GrblLineRing pending_;
   GrblLineRing in_flight_;
   std::array<int, kCables> axis_index_{0, 1, 2, 3};  ///< index of each cable axis in a status report

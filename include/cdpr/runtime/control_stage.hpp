@@ -20,7 +20,7 @@ namespace cdpr::runtime {
 class ControlStage {
  public:
   /// `state_dir`: where an applied calibration and its samples are written ("" = not written).
-  ControlStage(const Config& cfg, const RobotModel& model, MotionLink& link, Pipeline& pipeline,
+  ControlStage(const Config& cfg, const RobotModel& model, control::MotionLink& link, Pipeline& pipeline,
                const std::string& state_dir, bool threaded_worker = true);
 
   /// One control period at now_ns (CLOCK_MONOTONIC).
@@ -29,25 +29,25 @@ class ControlStage {
   /// robot is at rest (or 8 s passed).
   bool shutdown_step(std::int64_t now_ns);
 
-  const Controller& controller() const { return ctl_; }
+  const control::Controller& controller() const { return ctl_; }
 
  private:
   void take_commands(double now_s);
-  void report_finished(const ControllerStatus& st);
-  void push_state(const ControllerStatus& st, std::int64_t t0_ns);
+  void report_finished(const control::ControllerStatus& st);
+  void push_state(const control::ControllerStatus& st, std::int64_t t0_ns);
 
-  MotionLink& link_;
+  control::MotionLink& link_;
   Pipeline& p_;
-  Controller ctl_;
+  control::Controller ctl_;
   ControllerWorker worker_;
-  ControllerInput input_;
-  ControllerCommand cmd_;
+  control::ControllerInput input_;
+  control::ControllerCommand cmd_;
   std::uint64_t state_every_ = 1;
   std::uint64_t ticks_ = 0;
   std::uint64_t latency_generation_ = 0;
   std::int64_t reported_finished_ = 0;
   std::uint64_t calibration_generation_ = 0;
-  CommandKind active_kind_ = CommandKind::stop;
+  control::CommandKind active_kind_ = control::CommandKind::stop;
   std::int64_t shutdown_deadline_ns_ = -1;
 };
 

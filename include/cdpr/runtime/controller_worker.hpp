@@ -25,22 +25,22 @@ class ControllerWorker {
   ControllerWorker& operator=(const ControllerWorker&) = delete;
 
   /// Hands over what tick() asked for (nothing happens for empty requests; no allocation).
-  void post(ControllerRequests&& requests);
+  void post(control::ControllerRequests&& requests);
   /// Moves the outcomes that are ready into `in` (no allocation, no lock when there are none).
-  void collect(ControllerInput& in);
+  void collect(control::ControllerInput& in);
 
   struct Outcome {
-    std::optional<RequestOutcome<calib::GeometryCalibration>> solved;
-    std::optional<RequestOutcome<void>> written;
+    std::optional<control::RequestOutcome<calib::GeometryCalibration>> solved;
+    std::optional<control::RequestOutcome<void>> written;
   };
   /// The work itself (any thread): solve, then the samples CSV, then the calibration file.
-  static Outcome carry_out(ControllerRequests& requests);
+  static Outcome carry_out(control::ControllerRequests& requests);
 
  private:
   void run();
 
   bool threaded_;
-  SpscQueue<ControllerRequests> jobs_{16};
+  SpscQueue<control::ControllerRequests> jobs_{16};
   SpscQueue<Outcome> outcomes_{16};
   std::optional<Outcome> local_;  ///< inline outcome, or the refusal of a job that did not fit
   Outcome popped_;
@@ -51,6 +51,7 @@ class ControllerWorker {
 
 /// One Controller::tick() driven through `worker`: the outcomes that are ready go in with `in`
 /// (now_s and latest set by the caller), the requests tick() makes go to the worker.
-const ControllerStatus& tick_controller(Controller& ctl, ControllerWorker& worker, ControllerInput& in);
+const control::ControllerStatus& tick_controller(control::Controller& ctl, ControllerWorker& worker,
+                                                control::ControllerInput& in);
 
 }  // namespace cdpr::runtime

@@ -31,7 +31,7 @@ struct LinkRequest {
 
 /// What the link thread publishes after each service round.
 struct LinkReport {
-  LinkSnapshot snapshot;
+  control::LinkSnapshot snapshot;
   std::size_t queue_space = 0;       ///< the real link's queue_space()
   bool drained = false;              ///< the real link's drained()
   std::uint64_t executed = 0;        ///< sequence of the last request executed
@@ -53,7 +53,7 @@ class LinkChannel {
   TripleBuffer<LinkReport> reports_;
 };
 
-class LinkProxy final : public MotionLink {
+class LinkProxy final : public control::MotionLink {
  public:
   /// `clear_timeout_s`: how long clear_fault() waits for the link thread.
   LinkProxy(LinkChannel& channel, double clear_timeout_s);
@@ -68,7 +68,7 @@ class LinkProxy final : public MotionLink {
   void stop() override;
   void emergency_stop() override;
   Result<void> clear_fault() override;
-  const LinkSnapshot& snapshot() const override { return view_; }
+  const control::LinkSnapshot& snapshot() const override { return view_; }
 
  private:
   bool push(LinkRequest::Kind kind, const std::array<double, kCables>& axis_mm = {}, double feed_mm_min = 0);
@@ -81,20 +81,20 @@ class LinkProxy final : public MotionLink {
   std::uint64_t moves_pushed_ = 0;    // move and wait_idle requests pushed
   std::uint64_t last_stop_seq_ = 0;   // sequence of the last stop pushed
   std::uint64_t last_estop_seq_ = 0;  // ... emergency stop
-  LinkSnapshot view_;
+  control::LinkSnapshot view_;
 };
 
 /// Link-thread side: executes the requests on the real link and publishes reports.
 class LinkService {
  public:
-  LinkService(LinkChannel& channel, MotionLink& link) : channel_(channel), link_(link) {}
+  LinkService(LinkChannel& channel, control::MotionLink& link) : channel_(channel), link_(link) {}
   /// One round: execute waiting requests, poll the link, publish a report. Returns the number
   /// of requests executed.
   int service_once();
 
  private:
   LinkChannel& channel_;
-  MotionLink& link_;
+  control::MotionLink& link_;
   std::uint64_t executed_ = 0;
   std::uint64_t moves_executed_ = 0;
   std::uint64_t clear_sequence_ = 0;

@@ -15,17 +15,17 @@
 namespace cdpr::runtime {
 
 struct MotionRunReport {
-  MotionLoopState state = MotionLoopState::idle;
+  control::MotionLoopState state = control::MotionLoopState::idle;
   bool completed = false;  ///< every segment executed and the board at rest
   std::string error;       ///< why not, one line
-  LinkFault fault = LinkFault::none;
-  MotionTrack track;
-  LinkStats link;
+  control::LinkFault fault = control::LinkFault::none;
+  control::MotionTrack track;
+  control::LinkStats link;
   LoopStats loop;
 };
 
 /// `segments` must stay alive until the call returns.
-MotionRunReport run_motion(MotionLoop& loop, std::span<const CableSegment> segments, double timeout_s,
+MotionRunReport run_motion(control::MotionLoop& loop, std::span<const control::CableSegment> segments, double timeout_s,
                            const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace cdpr::runtime

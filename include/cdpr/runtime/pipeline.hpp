@@ -30,13 +30,13 @@ struct Pipeline {
   std::unique_ptr<io::FramePool> pool;
   SpscRing<std::uint32_t> frames;                 ///< capture -> vision (frame handles)
   std::atomic<std::uint64_t> frames_ready{0};     ///< capture bumps and notifies per pushed frame
-  TripleBuffer<EffectorMeasurement> measurement;  ///< vision -> control
+  TripleBuffer<control::EffectorMeasurement> measurement;  ///< vision -> control
   TripleBuffer<io::SourceStatus> camera;          ///< capture -> telemetry
   SpscQueue<LandmarksSample> landmarks{64};       ///< vision -> telemetry
   SpscQueue<StateSample> states{512};             ///< control -> telemetry
   SpscQueue<AckSample> acks{128};                 ///< control -> telemetry
   SpscQueue<CalibrationSample> calibrations{8};   ///< control -> telemetry
-  SpscQueue<ControllerCommand> commands{64};      ///< telemetry -> control
+  SpscQueue<control::ControllerCommand> commands{64};      ///< telemetry -> control
 
   // Counters for the health message (relaxed: statistics, not synchronisation).
   std::atomic<std::uint64_t> frames_captured{0};

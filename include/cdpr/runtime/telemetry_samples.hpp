@@ -25,7 +25,7 @@ void copy_text(std::array<char, N>& out, std::string_view text) {
 struct StateSample {
   std::int64_t utime = 0;
   std::int64_t sequence = 0;
-  Mode mode = Mode::idle;
+  control::Mode mode = control::Mode::idle;
   std::array<char, 160> fault{};
   std::int64_t active_id = 0;
   bool homed = false;
