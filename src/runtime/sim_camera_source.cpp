@@ -48,15 +48,11 @@ Result<io::GrabStatus> SimCameraSource::grab(io::FrameBuffer& into, double timeo
     return io::GrabStatus::timeout;
   }
   if (wait_ns > 0) sleep_until_ns(next_due_ns_);
-  // Pacing: the next frame is due a period after this one was due when on time (absolute, no
-  // drift); when late (a slow consumer) from now, as a camera drops frames rather than bursting
-  // to catch up.
-  next_due_ns_ = (wait_ns > 0 ? next_due_ns_ : io::monotonic_now_ns()) + period_ns_;
-  // The exposure is the moment the robot's pose is read, not the moment it was due: a thread
-  // that wakes late (a loaded machine) would otherwise stamp a later pose with an earlier time,
-  // and the servo would see the robot ahead of where it was by speed x lateness (0.5 mm at
-  // 100 mm/s and 5 ms), leaving a goto short along its line.
-  const std::int64_t exposure_ns = io::monotonic_now_ns();
+  // The exposure: the deadline itself when on time (absolute pacing, no drift); when late (a
+  // slow consumer) the moment it really happens, and the schedule restarts from there, as a
+  // camera drops frames rather than bursting to catch up.
+  const std::int64_t exposure_ns = wait_ns > 0 ? next_due_ns_ : io::monotonic_now_ns();
+  next_due_ns_ = exposure_ns + period_ns_;
   last_pose_mm_ = pose_();
   const std::uint64_t seq = sequence_++;
   auto rendered = camera_->render_jpeg(last_pose_mm_, jpeg_);
