@@ -1,6 +1,9 @@
 #include "calib_support.hpp"
 
+#include <cmath>
 #include <random>
+
+#include <Eigen/Geometry>
 
 #include "cdpr/robot/workspace.hpp"
 
@@ -26,6 +29,14 @@ TrueRobot make_true_robot(const Config& nominal, std::uint64_t seed, const Eigen
   drives.length_at_zero_steps_mm = l0;
   RobotModel model = *RobotModel::create(robot, drives);
   return TrueRobot{robot, drives, model};
+}
+
+std::array<Eigen::Vector2d, kCables> in_gauge(const std::array<Eigen::Vector2d, kCables>& a, double spacing_mm) {
+  const Eigen::Vector2d d = a[1] - a[0];
+  const Eigen::Rotation2Dd rot(-std::atan2(d.y(), d.x()));
+  std::array<Eigen::Vector2d, kCables> out;
+  for (int i = 0; i < kCables; ++i) out[i] = spacing_mm / d.norm() * (rot * (a[i] - a[0]));
+  return out;
 }
 
 std::vector<Eigen::Vector2d> regular_grid(const RobotModel& model, int cols, int rows) {

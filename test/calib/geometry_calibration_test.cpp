@@ -15,6 +15,7 @@
 namespace cdpr::calib {
 namespace {
 
+using test::in_gauge;
 using test::make_true_robot;
 using test::nominal_config;
 
@@ -84,16 +85,6 @@ TEST_P(CameraMode, RecoversTrueGeometryAndRejectsOutliers) {
 
 INSTANTIATE_TEST_SUITE_P(Seeds, CameraMode, ::testing::Values(42u, 43u, 44u, 45u));
 
-// Aligns the true anchors to the steps-only gauge: anchor 1 at the origin, anchor 2 on +x at the
-// configured spacing (a similarity: steps alone cannot see position, rotation or size).
-std::array<Eigen::Vector2d, kCables> in_gauge(const std::array<Eigen::Vector2d, kCables>& a, double spacing_mm) {
-  const Eigen::Vector2d d = a[1] - a[0];
-  const Eigen::Rotation2Dd rot(-std::atan2(d.y(), d.x()));
-  const double scale = spacing_mm / d.norm();
-  std::array<Eigen::Vector2d, kCables> out;
-  for (int i = 0; i < kCables; ++i) out[i] = scale * (rot * (a[i] - a[0]));
-  return out;
-}
 
 class StepsOnly : public ::testing::TestWithParam<std::uint64_t> {};
 

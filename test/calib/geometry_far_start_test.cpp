@@ -38,15 +38,6 @@ FarStart far_start(std::uint64_t seed) {
   return f;
 }
 
-// The true anchors in the steps-only gauge: anchor 1 at the origin, anchor 2 on +x at the
-// configured spacing.
-std::array<Eigen::Vector2d, kCables> in_gauge(const std::array<Eigen::Vector2d, kCables>& a, double spacing_mm) {
-  const Eigen::Vector2d d = a[1] - a[0];
-  const Eigen::Rotation2Dd rot(-std::atan2(d.y(), d.x()));
-  std::array<Eigen::Vector2d, kCables> out;
-  for (int i = 0; i < kCables; ++i) out[i] = spacing_mm / d.norm() * (rot * (a[i] - a[0]));
-  return out;
-}
 
 double closest_anchor_pair_mm(const std::array<Eigen::Vector2d, kCables>& a) {
   double d = 1e18;
@@ -55,6 +46,8 @@ double closest_anchor_pair_mm(const std::array<Eigen::Vector2d, kCables>& a) {
   }
   return d;
 }
+
+using test::in_gauge;
 
 class FarStartSeeds : public ::testing::TestWithParam<std::uint64_t> {};
 
