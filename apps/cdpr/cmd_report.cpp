@@ -56,6 +56,7 @@ struct Run {
   std::vector<Eigen::Vector2d> points;  // measured, on the shape
   std::size_t rows = 0;                 // rows in the file
   control::PathErrorStats err;
+  control::PathErrorStats true_err;  // the simulator's true poses at the same frames (count 0: none)
 };
 
 std::string fmt(const char* f, double v) {
@@ -140,14 +141,17 @@ Run parse_run(const std::string& spec, double on_path_mm) {
   auto rows = io::read_record_csv(csv);
   if (!rows) throw UsageError("report paths: " + rows.error().message);
   r.rows = rows->size();
+  std::vector<Eigen::Vector2d> true_points;
   for (const auto& row : *rows) {
     if (!row.measured_valid) continue;
     if (row.planned_valid &&
         control::closest_point(r.path, {row.planned_x_mm, row.planned_y_mm}).distance_mm > on_path_mm)
       continue;
     r.points.emplace_back(row.x_mm, row.y_mm);
+    if (row.true_valid) true_points.emplace_back(row.true_x_mm, row.true_y_mm);
   }
   r.err = control::path_error(r.path, r.points);
+  r.true_err = control::path_error(r.path, true_points);
   return r;
 }
 
@@ -156,16 +160,26 @@ Run parse_run(const std::string& spec, double on_path_mm) {
 
 struct TableRow {
   std::string run, path;
-  control::PathErrorStats err;
+  control::PathErrorStats err, true_err;
 };
 
+void append_stats(std::string& t, const control::PathErrorStats& e) {
+  const bool any = e.count > 0;
+  t.append(" | ").append(any ? fmt("%.3f", e.rms_mm) : "-");
+  t.append(" | ").append(any ? fmt("%.3f", e.max_mm) : "-");
+}
+
+// With the simulator's truth in any recording, two more columns: the true error of the same frames.
 std::string markdown(const std::vector<TableRow>& rows) {
-  std::string t = "| run | path | points | RMS mm | max mm |\n|---|---|---|---|---|\n";
+  const bool truth = std::any_of(rows.begin(), rows.end(), [](const TableRow& r) { return r.true_err.count > 0; });
+  std::string t = truth ? "| run | path | points | RMS mm | max mm | true RMS mm | true max mm |\n"
+                          "|---|---|---|---|---|---|---|\n"
+                        : "| run | path | points | RMS mm | max mm |\n|---|---|---|---|---|\n";
   for (const auto& r : rows) {
-    const bool any = r.err.count > 0;
     t.append("| ").append(r.run).append(" | ").append(r.path).append(" | ").append(std::to_string(r.err.count));
-    t.append(" | ").append(any ? fmt("%.3f", r.err.rms_mm) : "-");
-    t.append(" | ").append(any ? fmt("%.3f", r.err.max_mm) : "-").append(" |\n");
+    append_stats(t, r.err);
+    if (truth) append_stats(t, r.true_err);
+    t.append(" |\n");
   }
   return t;
 }
@@ -180,18 +194,20 @@ std::vector<std::string> ordered_unique(const std::vector<Run>& runs, std::strin
 
 std::vector<TableRow> table_rows(const std::vector<Run>& runs) {
   std::vector<TableRow> rows;
-  for (const auto& r : runs) rows.push_back({r.label, r.path_key, r.err});
+  for (const auto& r : runs) rows.push_back({r.label, r.path_key, r.err, r.true_err});
   for (const auto& key : ordered_unique(runs, &Run::path_key)) {
     for (const auto& g : ordered_unique(runs, &Run::group)) {
-      std::vector<double> pooled;
+      std::vector<double> pooled, pooled_true;
       int n = 0;
       for (const auto& r : runs) {
         if (r.path_key != key || r.group != g) continue;
         ++n;
         pooled.insert(pooled.end(), r.err.distance_mm.begin(), r.err.distance_mm.end());
+        pooled_true.insert(pooled_true.end(), r.true_err.distance_mm.begin(), r.true_err.distance_mm.end());
       }
       if (n > 1)
-        rows.push_back({"**" + g + "** (" + std::to_string(n) + " runs)", key, control::summarize_distances(pooled)});
+        rows.push_back({"**" + g + "** (" + std::to_string(n) + " runs)", key, control::summarize_distances(pooled),
+                        control::summarize_distances(pooled_true)});
     }
   }
   return rows;
@@ -400,7 +416,12 @@ void run_report(const ReportArgs& a, Context& ctx) {
   md.append(a.title).append("\n\n");
   md.append("Path error: the distance of every camera-measured effector position to the closest point of the "
             "desired path, in mm (rows with the effector seen, while the planned pose was on the path: within ");
-  md.append(fmt("%g", a.on_path_mm)).append(" mm).\n\n").append(table);
+  md.append(fmt("%g", a.on_path_mm)).append(" mm).");
+  if (table.find("true RMS") != std::string::npos) {
+    md.append(" On the simulator, the true columns are the same frames judged by where the robot really was "
+              "(the simulator's truth), not by what the camera measured.");
+  }
+  md.append("\n\n").append(table);
   md.append("\n![desired and camera-measured paths](paths.png)\n\n");
   md.append("In the plot, deviations from the desired path are drawn ").append(fmt("%g", k)).append(" times enlarged.\n");
   {

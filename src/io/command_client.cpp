@@ -17,6 +17,7 @@
 #include <cdpr/command_ack_t.hpp>
 #include <cdpr/command_t.hpp>
 #include <cdpr/landmarks_t.hpp>
+#include <cdpr/sim_truth_t.hpp>
 
 namespace cdpr::io {
 
@@ -65,8 +66,14 @@ int exit_status(CommandOutcome o) {
 // ---------------------------------------------------------------------------------------------
 // Record CSV
 
+namespace {
+// The columns before the simulator's truth existed: such files are still read.
+constexpr const char* kHeaderWithoutTruth =
+    "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm";
+}  // namespace
+
 const char* record_csv_header() {
-  return "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm";
+  return "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm,true_x_mm,true_y_mm";
 }
 
 namespace {
@@ -104,6 +111,14 @@ std::string format_record_csv(std::span<const RecordRow> rows) {
       append_num(out, r.planned_x_mm, "%.4f");
       out += ',';
       append_num(out, r.planned_y_mm, "%.4f");
+    } else {
+      out += ',';
+    }
+    out += ',';
+    if (r.true_valid) {
+      append_num(out, r.true_x_mm, "%.4f");
+      out += ',';
+      append_num(out, r.true_y_mm, "%.4f");
     } else {
       out += ',';
     }
@@ -154,8 +169,10 @@ bool parse_double(const std::string& s, double& out) {
 }  // namespace
 
 Result<std::vector<RecordRow>> parse_record_csv(const std::string& text, const std::string& name) {
-  static const char* kColumns[] = {"t_s", "frame_t_s", "measured_valid", "x_mm", "y_mm",
-                                   "sigma_x_mm", "sigma_y_mm", "planned_x_mm", "planned_y_mm"};
+  static const char* kColumns[] = {"t_s",        "frame_t_s",    "measured_valid", "x_mm",
+                                   "y_mm",       "sigma_x_mm",   "sigma_y_mm",     "planned_x_mm",
+                                   "planned_y_mm", "true_x_mm", "true_y_mm"};
+  std::size_t columns = 11;
   std::vector<RecordRow> rows;
   std::istringstream in(text);
   std::string line;
@@ -171,13 +188,17 @@ Result<std::vector<RecordRow>> parse_record_csv(const std::string& text, const s
     if (trim(line).empty()) continue;
     const std::vector<std::string> f = split_commas(line);
     if (!header) {
-      if (trim(line) != record_csv_header()) {
+      if (trim(line) == kHeaderWithoutTruth) {
+        columns = 9;
+      } else if (trim(line) != record_csv_header()) {
         return err(std::string("expected the header '") + record_csv_header() + "'");
       }
       header = true;
       continue;
     }
-    if (f.size() != 9) return err("expected 9 columns, got " + std::to_string(f.size()));
+    if (f.size() != columns) {
+      return err("expected " + std::to_string(columns) + " columns, got " + std::to_string(f.size()));
+    }
     RecordRow r;
     auto num = [&](std::size_t col, double& out) -> Result<void> {
       if (!parse_double(f[col], out)) {
@@ -201,6 +222,14 @@ Result<std::vector<RecordRow>> parse_record_csv(const std::string& text, const s
       if (auto a = num(7, r.planned_x_mm); !a) return std::unexpected(a.error());
       if (auto a = num(8, r.planned_y_mm); !a) return std::unexpected(a.error());
       r.planned_valid = true;
+    }
+    if (columns == 11) {
+      if (f[9].empty() != f[10].empty()) return err("true_x_mm and true_y_mm must both be given or both empty");
+      if (!f[9].empty()) {
+        if (auto a = num(9, r.true_x_mm); !a) return std::unexpected(a.error());
+        if (auto a = num(10, r.true_y_mm); !a) return std::unexpected(a.error());
+        r.true_valid = true;
+      }
     }
     rows.push_back(r);
   }
@@ -255,6 +284,12 @@ struct CommandClient::Shared {
   std::int64_t other_instance = 0;   // a state from another instance arrived after the accept
   cdpr::command_ack_t last_ack;
   std::vector<RecordRow>* record = nullptr;
+  // The simulator's truth heard while recording (daemon clock), placed into the rows at the end.
+  struct TruthSample {
+    std::int64_t utime;
+    double x_mm, y_mm;
+  };
+  std::vector<TruthSample> truth;
 
   /// Forgets the previous command: `new_id` is in flight now, its telemetry rows go to `rows`.
   void start(std::int64_t new_id, std::vector<RecordRow>* rows) {
@@ -265,6 +300,39 @@ struct CommandClient::Shared {
     daemon_instance = other_instance = 0;
     last_ack = cdpr::command_ack_t{};
     record = rows;
+    truth.clear();
+  }
+
+  void on_sim_truth(std::span<const std::uint8_t> d) {
+    if (record == nullptr || final) return;
+    auto m = decode_message<cdpr::sim_truth_t>(d);
+    if (!m) {
+      ++malformed;
+      return;
+    }
+    if (daemon_instance != 0 && m->instance_id != daemon_instance) return;
+    if (!truth.empty() && m->utime <= truth.back().utime) return;  // out of order: keep time sorted
+    truth.push_back({m->utime, m->pose.x_mm, m->pose.y_mm});
+  }
+
+  /// Each recorded row gets the true pose at its frame's capture time, interpolated between the
+  /// two truth samples around it (published with every state, a few ms apart); a frame without
+  /// truth within 50 ms on both sides keeps true_valid false.
+  void place_truth() {
+    if (record == nullptr || truth.size() < 2) return;
+    constexpr std::int64_t kMaxGapUs = 50'000;
+    for (RecordRow& r : *record) {
+      auto after = std::lower_bound(truth.begin(), truth.end(), r.frame_utime,
+                                    [](const TruthSample& t, std::int64_t u) { return t.utime < u; });
+      if (after == truth.begin() || after == truth.end()) continue;
+      const TruthSample& b = *after;
+      const TruthSample& a = *(after - 1);
+      if (b.utime - a.utime > kMaxGapUs) continue;
+      const double f = static_cast<double>(r.frame_utime - a.utime) / static_cast<double>(b.utime - a.utime);
+      r.true_valid = true;
+      r.true_x_mm = a.x_mm + f * (b.x_mm - a.x_mm);
+      r.true_y_mm = a.y_mm + f * (b.y_mm - a.y_mm);
+    }
   }
 
   /// How the command ended, once its final acknowledgement is here.
@@ -358,6 +426,7 @@ struct CommandClient::Shared {
       return;
     }
     RecordRow r;
+    r.frame_utime = m->frame_utime;
     r.t_s = clock() - accept_at_s;
     r.frame_t_s = r.t_s - static_cast<double>(m->utime - m->frame_utime) * 1e-6;
     r.measured_valid = m->effector_valid != 0 && std::isfinite(m->effector.x_mm) && std::isfinite(m->effector.y_mm);
@@ -396,7 +465,8 @@ Result<std::unique_ptr<CommandClient>> CommandClient::create(Bus& bus, Clock clo
     });
   };
   for (auto r : {sub(kCommandAckChannel, &Shared::on_ack), sub(kStateChannel, &Shared::on_state),
-                 sub(kLandmarksChannel, &Shared::on_landmarks), sub(kHealthChannel, &Shared::on_health)}) {
+                 sub(kLandmarksChannel, &Shared::on_landmarks), sub(kHealthChannel, &Shared::on_health),
+                 sub(kSimTruthChannel, &Shared::on_sim_truth)}) {
     if (!r) return std::unexpected(r.error());
   }
   return std::unique_ptr<CommandClient>(new CommandClient(bus, std::move(clock), std::move(sh)));
@@ -431,6 +501,7 @@ Result<CommandReply> CommandClient::send(const CommandRequest& req, const Comman
     reply.elapsed_s = clock_() - t0;
     s.fill_reply(reply);
     if (!reason.empty()) reply.reason = std::move(reason);
+    s.place_truth();
     s.record = nullptr;
     s.id = 0;
     return reply;

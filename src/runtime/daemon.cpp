@@ -69,7 +69,7 @@ Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
     const char letter = d.cfg.board.axis_letters[static_cast<std::size_t>(i)];
     steps[static_cast<std::size_t>(i)] = board[static_cast<std::size_t>(grbl_axis_index(letter))];
   }
-  // The camera thread is the only caller: the previous pose is the best first guess.
+  // Callers: the camera and the lcm thread; each keeps its previous pose as its first guess.
   static thread_local Eigen::Vector2d guess = d.sim_robot->truth().home_mm();
   const sim::SimRobotPose p = d.sim_robot->pose_for_steps(steps, guess);
   guess = p.pose_mm;

@@ -102,7 +102,8 @@ struct Daemon::Impl {
   void join_all();
 };
 
-/// The simulated board's true effector pose now (sim mode; any thread).
+/// The simulated board's true effector pose now (sim mode; any thread: the camera's frames and
+/// the lcm thread's CDPR_SIM_TRUTH).
 Eigen::Vector2d sim_true_pose(Daemon::Impl& d);
 
 }  // namespace cdpr::runtime

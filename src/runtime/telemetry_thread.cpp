@@ -9,6 +9,7 @@
 #include <cdpr/command_t.hpp>
 #include <cdpr/health_t.hpp>
 #include <cdpr/landmarks_t.hpp>
+#include <cdpr/sim_truth_t.hpp>
 #include <cdpr/state_t.hpp>
 
 #include "cdpr/io/lcm_channels.hpp"
@@ -229,6 +230,7 @@ class Telemetry {
       fill(state_msg_, state_, to_string(state_.mode));
       state_msg_.instance_id = d_.instance_id;
       (void)publish_message(*d_.bus, io::kStateChannel, state_msg_, scratch_);
+      publish_sim_truth();
     }
     while (p_.landmarks.try_pop(lm_)) {
       fill(landmarks_msg_, lm_);
@@ -237,6 +239,18 @@ class Telemetry {
     while (p_.calibrations.try_pop(cal_)) {
       (void)publish_message(*d_.bus, io::kCalibrationChannel, to_message(cal_), scratch_);
     }
+  }
+
+  /// On the simulator, where the robot really is, beside every state (read now, so the client
+  /// can place it in time against the frames: the judge of a path's true error).
+  void publish_sim_truth() {
+    if (!d_.sim_board || !d_.sim_robot) return;
+    const std::int64_t t_us = io::monotonic_now_ns() / 1000;
+    const Eigen::Vector2d p = sim_true_pose(d_);
+    truth_msg_.utime = t_us;
+    truth_msg_.instance_id = d_.instance_id;
+    truth_msg_.pose = {p.x(), p.y()};
+    (void)publish_message(*d_.bus, io::kSimTruthChannel, truth_msg_, scratch_);
   }
 
   void update_camera_text() {
@@ -287,6 +301,7 @@ class Telemetry {
   std::uint64_t malformed_ = 0;
   cdpr::state_t state_msg_;
   cdpr::landmarks_t landmarks_msg_;
+  cdpr::sim_truth_t truth_msg_;
   std::int64_t next_health_ns_ = io::monotonic_now_ns() + 1'000'000'000;
   std::int64_t last_health_ns_ = io::monotonic_now_ns();
   std::uint64_t last_captured_ = 0, last_processed_ = 0;

@@ -344,7 +344,7 @@ TEST_F(CtlCli, RecordWritesTheMeasurementsBetweenAcceptAndDone) {
   ASSERT_TRUE(in) << csv;
   std::string line;
   std::getline(in, line);
-  EXPECT_EQ(line, "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm");
+  EXPECT_EQ(line, "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm,true_x_mm,true_y_mm");
   std::vector<std::vector<std::string>> rows;
   while (std::getline(in, line)) {
     std::vector<std::string> f;
@@ -357,7 +357,8 @@ TEST_F(CtlCli, RecordWritesTheMeasurementsBetweenAcceptAndDone) {
   ASSERT_EQ(rows.size(), static_cast<std::size_t>(kCirclePoints));
   for (int i = 0; i < kCirclePoints; ++i) {
     const auto& f = rows[static_cast<std::size_t>(i)];
-    ASSERT_EQ(f.size(), 9u) << i;
+    ASSERT_EQ(f.size(), 11u) << i;
+    EXPECT_EQ(f[9], "") << "no simulator, no truth";
     const double a = 2 * 3.14159265358979323846 * i / kCirclePoints;
     EXPECT_NEAR(std::stod(f[0]) - std::stod(f[1]), 0.040, 1e-6) << "frame age " << i;
     EXPECT_NEAR(std::stod(f[7]), 470 + 50 * std::cos(a), 1e-3) << i;

@@ -99,6 +99,31 @@ TEST(ReportPathsCli, TableMarkdownAndPlot) {
   EXPECT_GT(png.rows, 600);
 }
 
+// A circle run recorded on the simulator: camera-measured 0.3 mm outside, the truth 0.1 mm inside.
+TEST(ReportPathsCli, TrueErrorBesideTheCameraMeasuredOneWhenTheRecordingHasTruth) {
+  std::string s = "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm,"
+                  "true_x_mm,true_y_mm\n";
+  for (int i = 0; i < 20; ++i) {
+    const double a = 2 * kPi * i / 20, c = std::cos(a), sn = std::sin(a);
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%.3f,%.3f,1,%.4f,%.4f,0.03,0.03,%.4f,%.4f,%.4f,%.4f\n", 0.1 * i, 0.1 * i - 0.04,
+                  470 + 50.3 * c, 450 + 50.3 * sn, 470 + 50 * c, 450 + 50 * sn, 470 + 49.9 * c, 450 + 49.9 * sn);
+    s += buf;
+  }
+  const std::string rec = write("rep_truth.csv", s);
+  const std::string old = write("rep_no_truth.csv", circle_run(0.2, 20));
+  const std::string out = testing::TempDir() + "/rep_truth_out";
+  const RunResult r = run(cdpr_exe() + " report paths --out " + out + " sim-circle=circle:470,450,50:" + rec +
+                          " old-circle=circle:470,450,50:" + old);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("| run | path | points | RMS mm | max mm | true RMS mm | true max mm |"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("| sim-circle | circle 470,450,50 | 20 | 0.300 | 0.300 | 0.100 | 0.100 |"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("| old-circle | circle 470,450,50 | 20 | 0.200 | 0.200 | - | - |"), std::string::npos) << r.out;
+  EXPECT_NE(slurp(out + "/paths.md").find("the simulator's truth"), std::string::npos);
+}
+
 TEST(ReportPathsCli, BadInputIsOneLineAndExitTwo) {
   const std::string good = write("rep_good.csv", circle_run(0.2, 8));
   const std::string bad = write("rep_bad.csv", std::string(kHeader) + "0.1,0.06,1,470,abc,0.03,0.03,,\n");

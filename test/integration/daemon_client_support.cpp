@@ -6,8 +6,11 @@
 #include <sstream>
 #include <thread>
 
+#include <gtest/gtest.h>
+
 #include "cdpr/control/path.hpp"
 #include "cdpr/control/path_error.hpp"
+#include "cdpr/io/command_client.hpp"
 #include "run_program.hpp"
 
 namespace cdpr::test {
@@ -34,18 +37,28 @@ bool wait_for_daemon(const std::string& url, double timeout_s) {
   return false;
 }
 
+namespace {
+
+std::vector<io::RecordRow> record_rows(const std::string& csv_path) {
+  auto rows = io::read_record_csv(csv_path);
+  EXPECT_TRUE(rows) << rows.error().message;
+  return rows ? std::move(*rows) : std::vector<io::RecordRow>{};
+}
+
+}  // namespace
+
 std::vector<Eigen::Vector2d> recorded_points(const std::string& csv_path) {
-  std::ifstream in(csv_path);
-  std::string line;
-  std::getline(in, line);  // header: t_s,frame_t_s,measured_valid,x_mm,y_mm,...
   std::vector<Eigen::Vector2d> pts;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cols;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cols.push_back(c);
-    if (cols.size() < 5 || (cols[2] != "1" && cols[2] != "true")) continue;
-    pts.emplace_back(std::stod(cols[3]), std::stod(cols[4]));
+  for (const io::RecordRow& r : record_rows(csv_path)) {
+    if (r.measured_valid) pts.emplace_back(r.x_mm, r.y_mm);
+  }
+  return pts;
+}
+
+std::vector<Eigen::Vector2d> recorded_true_points(const std::string& csv_path) {
+  std::vector<Eigen::Vector2d> pts;
+  for (const io::RecordRow& r : record_rows(csv_path)) {
+    if (r.measured_valid && r.true_valid) pts.emplace_back(r.true_x_mm, r.true_y_mm);
   }
   return pts;
 }

@@ -24,6 +24,8 @@ bool wait_for_daemon(const std::string& url, double timeout_s);
 
 /// The camera-measured effector positions of a `--record` CSV (rows with measured_valid).
 std::vector<Eigen::Vector2d> recorded_points(const std::string& csv_path);
+/// The simulator's true poses of the same frames (the rows that have them).
+std::vector<Eigen::Vector2d> recorded_true_points(const std::string& csv_path);
 
 struct PathErrors {
   int points = 0;

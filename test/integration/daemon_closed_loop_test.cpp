@@ -19,7 +19,8 @@ constexpr double kRadius_mm = 50;   // a 100 mm circle
 constexpr double kSide_mm = 100;    // a 100 mm square
 
 struct Runs {
-  PathErrors circle, square;
+  PathErrors circle, square;            // camera-measured
+  PathErrors true_circle, true_square;  // the simulator's truth at the same frames
 };
 
 Runs run_shapes(const std::string& url, const std::string& dir, const std::string& tag) {
@@ -30,14 +31,21 @@ Runs run_shapes(const std::string& url, const std::string& dir, const std::strin
   const CtlResult c = ctl(url, "--record " + circle_csv + " circle 470 450 50");
   EXPECT_EQ(c.exit_code, 0) << c.err;
   r.circle = circle_errors(recorded_points(circle_csv), kCenter, kRadius_mm);
+  r.true_circle = circle_errors(recorded_true_points(circle_csv), kCenter, kRadius_mm);
   EXPECT_EQ(ctl(url, "--wait goto 420 400").exit_code, 0);
   const std::string square_csv = dir + "/" + tag + "_square.csv";
   const CtlResult s = ctl(url, "--record " + square_csv + " square 470 450 100");
   EXPECT_EQ(s.exit_code, 0) << s.err;
   r.square = square_errors(recorded_points(square_csv), kCenter, kSide_mm);
-  std::printf("[ measured ] %s calibration: circle RMS %.3f max %.3f mm (%d frames), square RMS %.3f max %.3f mm (%d frames)\n",
+  r.true_square = square_errors(recorded_true_points(square_csv), kCenter, kSide_mm);
+  std::printf("[ measured ] %s calibration, camera-measured: circle RMS %.3f max %.3f mm (%d frames), square RMS %.3f "
+              "max %.3f mm (%d frames)\n",
               tag.c_str(), r.circle.rms_mm, r.circle.max_mm, r.circle.points, r.square.rms_mm, r.square.max_mm,
               r.square.points);
+  std::printf("[ measured ] %s calibration, true (simulator): circle RMS %.3f max %.3f mm (%d frames), square RMS %.3f "
+              "max %.3f mm (%d frames)\n",
+              tag.c_str(), r.true_circle.rms_mm, r.true_circle.max_mm, r.true_circle.points, r.true_square.rms_mm,
+              r.true_square.max_mm, r.true_square.points);
   return r;
 }
 
@@ -84,7 +92,8 @@ TEST(DaemonClosedLoop, CalibrationMakesHomingAndPathsAccurate) {
   EXPECT_LE(home1_errors.back(), 0.1);
   const Runs after = run_shapes(url, dir, "after");
 
-  for (const PathErrors* e : {&after.circle, &after.square}) {
+  // Judged by the camera and by the truth: a camera bias the servo follows shows in the second.
+  for (const PathErrors* e : {&after.circle, &after.square, &after.true_circle, &after.true_square}) {
     EXPECT_GT(e->points, 30);
     EXPECT_LE(e->rms_mm, 0.3);
     EXPECT_LE(e->max_mm, 0.6);

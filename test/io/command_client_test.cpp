@@ -8,6 +8,7 @@
 #include <cdpr/command_ack_t.hpp>
 #include <cdpr/command_t.hpp>
 #include <cdpr/landmarks_t.hpp>
+#include <cdpr/sim_truth_t.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -80,6 +81,13 @@ struct FakeDaemon {
     m.effector_sigma_mm[0] = 0.03;
     m.effector_sigma_mm[1] = 0.04;
     ASSERT_TRUE(publish_message(bus, kLandmarksChannel, m, scratch));
+  }
+  void truth(std::int64_t utime, double x, double y, std::int64_t from_instance = 0) {
+    cdpr::sim_truth_t t{};
+    t.utime = utime;
+    t.instance_id = from_instance != 0 ? from_instance : instance;
+    t.pose = {x, y};
+    ASSERT_TRUE(publish_message(bus, kSimTruthChannel, t, scratch));
   }
   void state(double px, double py) {
     cdpr::state_t s{};
@@ -329,6 +337,31 @@ TEST(CommandClient, RecordsLandmarksBetweenAcceptAndDoneWithTheLatestPlan) {
   for (const auto& row : rows) EXPECT_GE(row.t_s, 0);
 }
 
+TEST(CommandClient, RecordedFramesGetTheSimulatorsTruthAtTheirCaptureTime) {
+  Fixture f;
+  ASSERT_TRUE(f.bus.subscribe(kCommandChannel, [&](std::string_view, std::span<const std::uint8_t> d) {
+    const std::int64_t id = decode_message<cdpr::command_t>(d)->id;
+    f.daemon.ack(id, true, false, false);
+    f.daemon.truth(4'960'000, 500, 400);
+    f.daemon.truth(4'965'000, 777, 777, 0x0bad);  // another daemon's truth: ignored
+    f.daemon.truth(4'970'000, 510, 404);
+    f.daemon.landmarks(505.2, 402.1, true, 35'000);  // frame at 4.965 s: halfway
+    f.daemon.landmarks(520, 420, true, 0);           // frame at 5.000 s: after the last truth
+    f.daemon.truth(5'100'000, 530, 410);             // 130 ms later: too far to interpolate
+    f.daemon.ack(id, true, true, true);
+  }));
+  std::vector<RecordRow> rows;
+  CommandWaitOptions o;
+  o.wait_done = true;
+  auto r = f.client->send(request("circle", {470, 450, 50}), o, 0, &rows);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_TRUE(rows[0].true_valid);
+  EXPECT_NEAR(rows[0].true_x_mm, 505, 1e-9);
+  EXPECT_NEAR(rows[0].true_y_mm, 402, 1e-9);
+  EXPECT_FALSE(rows[1].true_valid);
+}
+
 TEST(CommandClient, MalformedRepliesAreCountedAndIgnored) {
   Fixture f;
   f.daemon.react = [](FakeDaemon& d, const cdpr::command_t& c) {
@@ -388,8 +421,8 @@ TEST(RecordCsv, RoundTripsAndLeavesInvalidFieldsEmpty) {
   rows[2] = {0.3, 0.267, true, 519.5, 452, 0.03, 0.04, false, 0, 0};
   const std::string csv = format_record_csv(rows);
   EXPECT_EQ(csv.substr(0, csv.find('\n')), record_csv_header());
-  EXPECT_NE(csv.find("\n0.200000,0.167000,0,,,,,519.9000,451.0000\n"), std::string::npos) << csv;
-  EXPECT_NE(csv.find(",0.0400,,\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\n0.200000,0.167000,0,,,,,519.9000,451.0000,,\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",0.0400,,,,\n"), std::string::npos) << csv;
   auto back = parse_record_csv(csv, "rec.csv");
   ASSERT_TRUE(back) << back.error().message;
   ASSERT_EQ(back->size(), 3u);
@@ -399,6 +432,31 @@ TEST(RecordCsv, RoundTripsAndLeavesInvalidFieldsEmpty) {
   EXPECT_DOUBLE_EQ((*back)[1].planned_y_mm, 451);
   EXPECT_FALSE((*back)[2].planned_valid);
   EXPECT_DOUBLE_EQ((*back)[2].frame_t_s, 0.267);
+  EXPECT_FALSE((*back)[0].true_valid);
+}
+
+TEST(RecordCsv, TruePosesRoundTripAndOldFilesWithoutThemAreRead) {
+  std::vector<RecordRow> rows(1);
+  rows[0] = {0.1, 0.067, true, 520.1234, 450.5, 0.03, 0.04, true, 520, 450, true, 520.05, 450.25};
+  const std::string csv = format_record_csv(rows);
+  EXPECT_NE(csv.find(",520.0000,450.0000,520.0500,450.2500\n"), std::string::npos) << csv;
+  auto back = parse_record_csv(csv, "rec.csv");
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_TRUE((*back)[0].true_valid);
+  EXPECT_DOUBLE_EQ((*back)[0].true_x_mm, 520.05);
+  EXPECT_DOUBLE_EQ((*back)[0].true_y_mm, 450.25);
+
+  const std::string old_file =
+      "t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm\n"
+      "0.1,0.067,1,520.1,450.5,0.03,0.04,520,450\n";
+  auto old_rows = parse_record_csv(old_file, "old.csv");
+  ASSERT_TRUE(old_rows) << old_rows.error().message;
+  ASSERT_EQ(old_rows->size(), 1u);
+  EXPECT_DOUBLE_EQ((*old_rows)[0].x_mm, 520.1);
+  EXPECT_FALSE((*old_rows)[0].true_valid);
+  auto short_row = parse_record_csv(old_file + "0.1,0.067,1,520.1,450.5,0.03,0.04,520,450,1,2\n", "old.csv");
+  ASSERT_FALSE(short_row);
+  EXPECT_EQ(short_row.error().message, "old.csv:3: expected 9 columns, got 11");
 }
 
 TEST(RecordCsv, BadInputIsOneLineNamingFileLineAndColumn) {
@@ -409,11 +467,13 @@ TEST(RecordCsv, BadInputIsOneLineNamingFileLineAndColumn) {
   for (const Case& c : std::vector<Case>{
            {"", "rec.csv:1: empty file"},
            {"x_mm,y_mm\n1,2\n", "rec.csv:1: expected the header"},
-           {h + "0.1,0.1,1,abc,2,0.1,0.1,,\n", "rec.csv:2: column x_mm: expected a number, got 'abc'"},
-           {h + "\n0.1,0.1,2,1,2,0.1,0.1,,\n", "rec.csv:3: column measured_valid: expected 0 or 1"},
-           {h + "0.1,0.1,1,1,2\n", "rec.csv:2: expected 9 columns, got 5"},
-           {h + "0.1,0.1,1,1,2,0.1,0.1,5,\n", "rec.csv:2: planned_x_mm and planned_y_mm"},
-           {h + "0.1,nan,1,1,2,0.1,0.1,,\n", "rec.csv:2: column frame_t_s"},
+           {h + "0.1,0.1,1,abc,2,0.1,0.1,,,,\n", "rec.csv:2: column x_mm: expected a number, got 'abc'"},
+           {h + "\n0.1,0.1,2,1,2,0.1,0.1,,,,\n", "rec.csv:3: column measured_valid: expected 0 or 1"},
+           {h + "0.1,0.1,1,1,2\n", "rec.csv:2: expected 11 columns, got 5"},
+           {h + "0.1,0.1,1,1,2,0.1,0.1,5,,,\n", "rec.csv:2: planned_x_mm and planned_y_mm"},
+           {h + "0.1,0.1,1,1,2,0.1,0.1,5,6,,7\n", "rec.csv:2: true_x_mm and true_y_mm"},
+           {h + "0.1,0.1,1,1,2,0.1,0.1,5,6,x,7\n", "rec.csv:2: column true_x_mm: expected a number, got 'x'"},
+           {h + "0.1,nan,1,1,2,0.1,0.1,,,,\n", "rec.csv:2: column frame_t_s"},
        }) {
     auto r = parse_record_csv(c.text, "rec.csv");
     ASSERT_FALSE(r) << c.text;

@@ -99,10 +99,17 @@ struct RecordRow {
   double sigma_x_mm = 0, sigma_y_mm = 0;  ///< meaningful when measured_valid
   bool planned_valid = false;             ///< false: no CDPR_STATE heard yet
   double planned_x_mm = 0, planned_y_mm = 0;
+  /// Simulator only: where the robot really was when the frame was taken (CDPR_SIM_TRUTH at the
+  /// frame's capture time, interpolated); false on a real robot.
+  bool true_valid = false;
+  double true_x_mm = 0, true_y_mm = 0;
+  /// The frame's capture time on the daemon's clock (landmarks_t.frame_utime); not in the CSV.
+  std::int64_t frame_utime = 0;
 };
 
-/// `t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm`
-/// (no newline). Fields that are not valid are empty.
+/// `t_s,frame_t_s,measured_valid,x_mm,y_mm,sigma_x_mm,sigma_y_mm,planned_x_mm,planned_y_mm,true_x_mm,true_y_mm`
+/// (no newline). Fields that are not valid are empty. The parser also reads files without the
+/// two true_ columns (recorded before they existed).
 const char* record_csv_header();
 std::string format_record_csv(std::span<const RecordRow> rows);
 /// Writes the CSV (header + rows) to `file`; the error names the file.

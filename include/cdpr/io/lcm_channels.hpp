@@ -10,5 +10,7 @@ inline constexpr const char* kStateChannel = "CDPR_STATE";
 inline constexpr const char* kLandmarksChannel = "CDPR_LANDMARKS";
 inline constexpr const char* kHealthChannel = "CDPR_HEALTH";
 inline constexpr const char* kCalibrationChannel = "CDPR_CALIBRATION";
+/// Simulator only: the robot's true pose (lcm/sim_truth_t.lcm), never published on a real robot.
+inline constexpr const char* kSimTruthChannel = "CDPR_SIM_TRUTH";
 
 }  // namespace cdpr::io
