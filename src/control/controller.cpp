@@ -210,12 +210,14 @@ Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& pat
   status_.mode = mode;
   status_.active_id = cmd.id;
   status_.finished_reason.clear();
+  status_.homing = HomingReport{};
   if (mode == Mode::homing) {
     homing_.emplace(cfg_.servo, model_.home_mm(), model_.home_mm());
-    status_.homing = HomingReport{};
   } else {
     homing_.reset();
   }
+  arrival_target_mm_.reset();
+  if (cmd.kind == CommandKind::go_to && will_servo) arrival_target_mm_ = Eigen::Vector2d(cmd.args[0], cmd.args[1]);
   status_.calibration_pose = 0;
   status_.calibration_poses = mode == Mode::calibrating ? static_cast<int>(calibration_poses_.size()) : 0;
   if (auto r = start_move(path, now_s); !r) {
@@ -543,6 +545,13 @@ void Controller::after_move(double now_s) {
     case Mode::homing:
       begin_measurement(now_s);
       break;
+    case Mode::moving:
+      if (arrival_target_mm_) {  // a goto: its end point is checked at rest (and corrected)
+        if (!homing_) homing_.emplace(cfg_.servo, *arrival_target_mm_, status_.commanded_mm);
+        begin_measurement(now_s);
+        break;
+      }
+      [[fallthrough]];
     default:
       status_.mode = Mode::holding;
       finish(true, "");
@@ -576,16 +585,25 @@ bool Controller::collect_measurement(const EffectorMeasurement& m, double now_s,
 
 void Controller::after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
   phase_ = Phase::none;
-  if (status_.mode == Mode::homing) {
+  if (status_.mode == Mode::homing || (status_.mode == Mode::moving && homing_)) {
     homing_measured(mean, sigma, found, now_s);
   } else if (status_.mode == Mode::calibrating) {
     calibration_measured(mean, sigma, found, now_s);
   }
 }
 
+// Homing, and a goto's end point: measure at rest, move by the error, until within tolerance.
 void Controller::homing_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
+  const bool homing = status_.mode == Mode::homing;
+  const std::string what = homing ? "homing" : "goto";
   if (!found) {
-    enter_fault("homing: the camera did not see the effector");
+    if (homing) {
+      enter_fault("homing: the camera did not see the effector");
+    } else {  // the move itself went as planned: no fault, but no checked end point either
+      status_.mode = Mode::holding;
+      homing_.reset();
+      finish(false, "goto: arrived, but the camera did not see the effector to check the end point");
+    }
     return;
   }
   const HomingState hs = homing_->update(mean, sigma);
@@ -594,22 +612,27 @@ void Controller::homing_measured(const Eigen::Vector2d& mean, double sigma, bool
     status_.homing.error_mm[static_cast<std::size_t>(i)] = homing_->iteration(i).error_mm;
   }
   if (hs == HomingState::done) {
-    status_.homed = true;
-    // At rest the robot sits on home when commanded homing's last pose: that offset is the
+    if (homing) status_.homed = true;
+    // At rest the robot sits on the target when commanded the last pose: that offset is the
     // model error here, and the best first guess of the path correction.
-    status_.correction_mm = status_.commanded_mm - model_.home_mm();
-    status_.planned_mm = model_.home_mm();
+    const Eigen::Vector2d target = homing_->target_mm();
+    status_.correction_mm = status_.commanded_mm - target;
+    status_.planned_mm = target;
     servo_.set_correction(status_.correction_mm);
     status_.mode = Mode::holding;
+    if (!homing) homing_.reset();
     finish(true, "");
   } else if (hs == HomingState::failed) {
     status_.mode = Mode::holding;
-    finish(false, "homing failed: " + std::string(homing_->failure()));
+    const std::string why(homing_->failure());
+    if (!homing) homing_.reset();
+    finish(false, what + " failed: " + why);
   } else {
     servo_during_move_ = false;
     if (auto r = start_move(make_line(status_.commanded_mm, homing_->command_mm()), now_s); !r) {
       status_.mode = Mode::holding;
-      finish(false, "homing: " + r.error().message);
+      if (!homing) homing_.reset();
+      finish(false, what + ": " + r.error().message);
     }
   }
 }

@@ -284,7 +284,8 @@ struct CommandClient::Shared {
   std::int64_t other_instance = 0;   // a state from another instance arrived after the accept
   cdpr::command_ack_t last_ack;
   std::vector<RecordRow>* record = nullptr;
-  // The simulator's truth heard while recording (daemon clock), placed into the rows at the end.
+  // The simulator's truth (daemon clock), placed into the rows at the end: all of it while
+  // recording, else the last second or so (a recording's first frame may be older than its command).
   struct TruthSample {
     std::int64_t utime;
     double x_mm, y_mm;
@@ -300,11 +301,9 @@ struct CommandClient::Shared {
     daemon_instance = other_instance = 0;
     last_ack = cdpr::command_ack_t{};
     record = rows;
-    truth.clear();
   }
 
   void on_sim_truth(std::span<const std::uint8_t> d) {
-    if (record == nullptr || final) return;
     auto m = decode_message<cdpr::sim_truth_t>(d);
     if (!m) {
       ++malformed;
@@ -312,6 +311,10 @@ struct CommandClient::Shared {
     }
     if (daemon_instance != 0 && m->instance_id != daemon_instance) return;
     if (!truth.empty() && m->utime <= truth.back().utime) return;  // out of order: keep time sorted
+    constexpr std::size_t kKeptIdle = 256;
+    if (record == nullptr && truth.size() >= 2 * kKeptIdle) {
+      truth.erase(truth.begin(), truth.end() - static_cast<std::ptrdiff_t>(kKeptIdle));
+    }
     truth.push_back({m->utime, m->pose.x_mm, m->pose.y_mm});
   }
 

@@ -91,7 +91,8 @@ void ControlStage::report_finished(const control::ControllerStatus& st) {
     a.done = true;
     a.succeeded = st.finished_ok;
     a.reason = st.finished_reason;
-    if (active_kind_ == control::CommandKind::home) {
+    // Homing's and a checked goto's camera-measured error after each measurement at rest.
+    if (active_kind_ == control::CommandKind::home || active_kind_ == control::CommandKind::go_to) {
       for (int i = 0; i < st.homing.iterations; ++i) a.error_mm.push_back(st.homing.error_mm[static_cast<std::size_t>(i)]);
     }
     (void)p_.acks.try_push(std::move(a));

@@ -127,6 +127,31 @@ TEST(Controller, HomingReachesHomeAndReportsIterations) {
   std::printf(" mm; final true error %.3f mm\n", (rig.true_pose() - rig.nominal.home_mm()).norm());
 }
 
+// While moving the servo learns only the error across the path; along a long goto the model's
+// error changes, so the goto ends with its end point measured at rest and corrected.
+TEST(Controller, GotoEndsOnItsTargetAsTheCameraSeesIt) {
+  Rig rig(false);  // drums 0.3 % off: an error that grows with the distance from home
+  for (int i = 0; i < 50; ++i) rig.step();
+  ASSERT_TRUE(rig.send(1, "home").accepted);
+  ASSERT_TRUE(rig.run_until_finished(1));
+  const Eigen::Vector2d targets[] = {{700, 600}, {300, 330}, {680, 300}};
+  std::int64_t id = 2;
+  for (const Eigen::Vector2d& target : targets) {
+    ASSERT_TRUE(rig.send(id, "goto", {target.x(), target.y()}).accepted);
+    ASSERT_TRUE(rig.run_until_finished(id)) << rig.ctl->status().finished_reason;
+    const ControllerStatus& s = rig.ctl->status();
+    EXPECT_TRUE(s.finished_ok) << s.finished_reason;
+    ASSERT_GE(s.homing.iterations, 1) << "the end point was measured";
+    const double last = s.homing.error_mm[static_cast<std::size_t>(s.homing.iterations - 1)];
+    EXPECT_LE(last, rig.cfg.servo.homing_tolerance_mm);
+    const double true_error = (rig.true_pose() - target).norm();
+    std::printf("[ measured ] goto (%.0f, %.0f): %d measurement(s) at rest, first %.3f mm, true end error %.3f mm\n",
+                target.x(), target.y(), s.homing.iterations, s.homing.error_mm[0], true_error);
+    EXPECT_LT(true_error, 0.15);
+    ++id;
+  }
+}
+
 TEST(Controller, VisualCorrectionShrinksPathError) {
   auto path_error = [](bool camera) {
     Rig rig(false);

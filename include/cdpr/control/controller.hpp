@@ -256,6 +256,12 @@ class Controller {
 
   // Homing and calibration jobs.
   std::optional<Homing> homing_;
+  /// A goto with the camera in the loop: its target. At the end the robot is measured at rest
+  /// and, when off by more than servo.homing_tolerance_mm, corrected like homing (homing_ then
+  /// runs for the goto): while moving, the servo learns only the error across the path, so the
+  /// part of the model error along the goto's line that changes between its start and its end
+  /// would otherwise stay in the end point.
+  std::optional<Eigen::Vector2d> arrival_target_mm_;
   std::vector<Eigen::Vector2d> calibration_poses_;
   /// 0: at the pose (model lengths); 1: lower cables paid out (hanging); 2: lower cables pulled.
   int calibration_state_ = 0;
