@@ -90,8 +90,9 @@ int BlobFinder::find(int i) {
   return i;
 }
 
-bool BlobFinder::label(int min_cells, int gap, std::vector<Blob>& out) {
-  out.clear();
+// Runs of red cells per row, bridging gaps of up to `gap` cells, linked (union-find) with the
+// runs of the previous 1 + gap rows they touch. False on an absurd number of runs.
+bool BlobFinder::collect_runs(int gap) {
   runs_.clear();
   const int w = rect_.w, h = rect_.h;
   if (runs_.capacity() < 4096) runs_.reserve(4096);
@@ -120,21 +121,32 @@ bool BlobFinder::label(int min_cells, int gap, std::vector<Blob>& out) {
       const int idx = static_cast<int>(runs_.size());
       if (runs_.size() >= 1u << 20) return false;
       runs_.push_back({y, x0, x1, idx});
-      // Link with runs of the previous 1 + gap rows (8-connectivity across bridged rows).
-      for (int py = std::max(0, y - 1 - gap); py < y; ++py) {
-        const int end = py + 1 < y ? row_begin_[static_cast<std::size_t>(py) + 1] : row_begin_[static_cast<std::size_t>(y)];
-        for (int p = row_begin_[static_cast<std::size_t>(py)]; p < end; ++p) {
-          const Run& pr = runs_[static_cast<std::size_t>(p)];
-          if (pr.x1 < x0 - 1) continue;
-          if (pr.x0 > x1 + 1) break;
-          const int a = find(p), b = find(idx);
-          if (a != b) runs_[static_cast<std::size_t>(std::max(a, b))].parent = std::min(a, b);
-        }
-      }
+      link_with_rows_above(idx, gap);
     }
   }
   row_begin_[static_cast<std::size_t>(h)] = static_cast<int>(runs_.size());
-  // Accumulate per root: area, box and the diagonal extremes (coarse corners).
+  return true;
+}
+
+// Link run idx with the runs of the previous 1 + gap rows it touches (8-connectivity across
+// bridged rows).
+void BlobFinder::link_with_rows_above(int idx, int gap) {
+  const Run& run = runs_[static_cast<std::size_t>(idx)];
+  const int y = run.y, x0 = run.x0, x1 = run.x1;
+  for (int py = std::max(0, y - 1 - gap); py < y; ++py) {
+    const int end = py + 1 < y ? row_begin_[static_cast<std::size_t>(py) + 1] : row_begin_[static_cast<std::size_t>(y)];
+    for (int p = row_begin_[static_cast<std::size_t>(py)]; p < end; ++p) {
+      const Run& pr = runs_[static_cast<std::size_t>(p)];
+      if (pr.x1 < x0 - 1) continue;
+      if (pr.x0 > x1 + 1) break;
+      const int a = find(p), b = find(idx);
+      if (a != b) runs_[static_cast<std::size_t>(std::max(a, b))].parent = std::min(a, b);
+    }
+  }
+}
+
+// Per root: area, box and the diagonal extremes (coarse corners), into acc_ and ext_.
+void BlobFinder::accumulate_roots() {
   root_blob_.assign(runs_.size(), -1);
   acc_.clear();
   auto& ext = ext_;
@@ -164,10 +176,14 @@ bool BlobFinder::label(int min_cells, int gap, std::vector<Blob>& out) {
     if (r.x1 + r.y > e[2].v) e[2] = {r.x1 + r.y, r.x1, r.y};      // bottom-right: max x + y
     if (r.y - r.x0 > e[3].v) e[3] = {r.y - r.x0, r.x0, r.y};      // bottom-left: max y - x
   }
+}
+
+// Blobs of at least min_cells, with their corner cells, fill and side ratio, in frame cells.
+void BlobFinder::emit_blobs(int min_cells, std::vector<Blob>& out) const {
   for (std::size_t bi = 0; bi < acc_.size(); ++bi) {
     Blob b = acc_[bi];
     if (b.area_cells < min_cells) continue;
-    const auto& e = ext[bi];
+    const auto& e = ext_[bi];
     double area2 = 0, perim = 0;
     std::array<Point2, 4> cells;
     for (int k = 0; k < 4; ++k) cells[static_cast<std::size_t>(k)] = {double(e[static_cast<std::size_t>(k)].x), double(e[static_cast<std::size_t>(k)].y)};
@@ -191,6 +207,13 @@ bool BlobFinder::label(int min_cells, int gap, std::vector<Blob>& out) {
     b.y1 += rect_.y;
     out.push_back(b);
   }
+}
+
+bool BlobFinder::label(int min_cells, int gap, std::vector<Blob>& out) {
+  out.clear();
+  if (!collect_runs(gap)) return false;
+  accumulate_roots();
+  emit_blobs(min_cells, out);
   return true;
 }
 

@@ -52,6 +52,10 @@ class BlobFinder {
     int v, x, y;
   };
   int find(int i);
+  bool collect_runs(int gap);
+  void link_with_rows_above(int idx, int gap);
+  void accumulate_roots();
+  void emit_blobs(int min_cells, std::vector<Blob>& out) const;
   static bool red_hue(int cr, int cb);
 
   int cr_threshold_ = 156;

@@ -491,27 +491,28 @@ struct LandmarkDetector::Impl {
     return {std::sqrt(sx * sx + s_t * s_t + s_rot * s_rot), std::sqrt(sy * sy + s_t * s_t + s_rot * s_rot)};
   }
 
-  void measure() {
-    const std::size_t nf = cfg.fixed_landmarks.size();
-    if (mode == Mode::Pose && nf < 4) {
-      // The fronto-parallel pose is a similarity only in square pixels: rescale the ideal image
-      // to the mean focal length (a webcam's fx and fy differ by a few 0.1 %, i.e. ~1 mm here).
-      const double f = 0.5 * (cam->fx + cam->fy);
-      auto sq = [&](Point2& p) {
-        p = {cam->cx + f * (p.x - cam->cx) / cam->fx, cam->cy + f * (p.y - cam->cy) / cam->fy};
-      };
-      for (std::size_t i = 0; i <= nf; ++i) {
-        for (auto& p : track_fit[i].corners_ideal) sq(p);
-        sq(track_fit[i].center_ideal);
-      }
+  // The fronto-parallel pose is a similarity only in square pixels: rescale the ideal image
+  // to the mean focal length (a webcam's fx and fy differ by a few 0.1 %, i.e. ~1 mm here).
+  void to_square_pixels(std::size_t nf) {
+    const double f = 0.5 * (cam->fx + cam->fy);
+    auto sq = [&](Point2& p) {
+      p = {cam->cx + f * (p.x - cam->cx) / cam->fx, cam->cy + f * (p.y - cam->cy) / cam->fy};
+    };
+    for (std::size_t i = 0; i <= nf; ++i) {
+      for (auto& p : track_fit[i].corners_ideal) sq(p);
+      sq(track_fit[i].center_ideal);
     }
+  }
+
+  // The plane map from the fixed landmarks' corners; false (with the error set) if the fit fails
+  // or the landmarks do not fit their configured layout.
+  bool fit_plane_map(std::size_t nf, PlaneMap& map) {
     Correspondences c;
     for (std::size_t i = 0; i < nf; ++i) {
       const auto& fl = cfg.fixed_landmarks[i];
       const auto w = world_corners({fl.center_mm.x(), fl.center_mm.y()}, fl.size_mm);
       for (std::size_t k = 0; k < 4; ++k) c.add(w[k], track_fit[i].corners_ideal[k]);
     }
-    PlaneMap map;
     bool ok = false;
     switch (mode) {
       case Mode::Similarity: ok = fit_similarity(c, map); break;
@@ -522,7 +523,7 @@ struct LandmarkDetector::Impl {
     if (!ok) {
       set_error("the plane fit failed (degenerate landmark layout)");
       tracking_valid = false;
-      return;
+      return false;
     }
     // The fixed landmarks' corners must fit their configured layout to a fraction of a pixel; a
     // landmark merged with something red beside it, or moved on the frame, does not: then no
@@ -534,8 +535,31 @@ struct LandmarkDetector::Impl {
       result.error.assign(msg);
       result.ok = false;
       tracking_valid = false;
-      return;
+      return false;
     }
+    return true;
+  }
+
+  // Measured sizes: the mean side through the plane map (each landmark in its own plane; the
+  // effector's at offset z).
+  void report_sizes(std::size_t nf, const PlaneMap& map, double z) {
+    for (std::size_t i = 0; i <= nf; ++i) {
+      const SquareFit& f = track_fit[i];
+      const double zz = i == nf ? z : 0.0;
+      double side = 0;
+      for (std::size_t k = 0; k < 4; ++k) {
+        const Point2 a = map.to_world(f.corners_ideal[k], zz), b = map.to_world(f.corners_ideal[(k + 1) % 4], zz);
+        side += std::hypot(b.x - a.x, b.y - a.y) / 4;
+      }
+      result.landmarks[i].measured_size_mm = side;
+    }
+  }
+
+  void measure() {
+    const std::size_t nf = cfg.fixed_landmarks.size();
+    if (mode == Mode::Pose && nf < 4) to_square_pixels(nf);
+    PlaneMap map;
+    if (!fit_plane_map(nf, map)) return;
     const SquareFit& e = track_fit[nf];
     const double z = cfg.effector_plane_offset_mm;
     if (mode == Mode::Similarity && z != 0) {
@@ -552,17 +576,7 @@ struct LandmarkDetector::Impl {
     const double mm_per_px = 0.5 * (std::hypot(pdx.x - pos.x, pdx.y - pos.y) + std::hypot(pdy.x - pos.x, pdy.y - pos.y));
     for (std::size_t i = 0; i < nf; ++i) push_landmark(i, track_fit[i], 0);
     push_landmark(nf, e, 0);
-    // Measured sizes: the mean side through the plane map (each landmark in its own plane).
-    for (std::size_t i = 0; i <= nf; ++i) {
-      const SquareFit& f = track_fit[i];
-      const double zz = i == nf ? z : 0.0;
-      double side = 0;
-      for (std::size_t k = 0; k < 4; ++k) {
-        const Point2 a = map.to_world(f.corners_ideal[k], zz), b = map.to_world(f.corners_ideal[(k + 1) % 4], zz);
-        side += std::hypot(b.x - a.x, b.y - a.y) / 4;
-      }
-      result.landmarks[i].measured_size_mm = side;
-    }
+    report_sizes(nf, map, z);
     const Point2 sigma_px = effector_sigma_px(e, map, nf);
     result.scale_px_per_mm = map.scale_px_per_mm;
     result.has_effector = true;

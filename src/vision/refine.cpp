@@ -458,12 +458,199 @@ void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, d
 // edge is the same point-symmetric profile, stretched by 1 / |cos|, so it is located as exactly.
 constexpr double kGridCos = 0.866;  // cos 30 deg
 
+// One side of the quadrilateral: from corner a, length L, unit direction (ux, uy) and outward
+// normal (nx, ny) (outward for TL, TR, BR, BL on screen).
+struct SideGeom {
+  Point2 a;
+  double L, ux, uy, nx, ny;
+};
+
+// A side's stored profiles (s.prof etc.): np of them; profile j has s.prof_k[j] samples at normal
+// distances d0_j + i h, and its point at distance d is (bx_j, by_j) + d (dir_x, dir_y).
+struct SideProfiles {
+  std::size_t np = 0;
+  double h = kStepAcross, dir_x = 0, dir_y = 0;
+};
+
+// Stores the bookkeeping of profile np (its samples are in place) with its levels just beyond
+// the centred window, not at the profile's far ends: nearby dark parts (a pulley's rim a few px
+// outside a landmark's corner) must not enter them.
+void keep_profile(RefineScratch& s, int Kmax, double level_reach, SideProfiles& sp, double t, double bx, double by,
+                  double d0, int K) {
+  const std::size_t np = sp.np;
+  const double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
+  s.prof_t[np] = t;
+  s.prof_bx[np] = bx;
+  s.prof_by[np] = by;
+  s.prof_d0[np] = d0;
+  s.prof_k[np] = K;
+  s.prof_in[np] = level_at(e, K, d0, sp.h, -level_reach);
+  s.prof_out[np] = level_at(e, K, d0, sp.h, level_reach);
+  ++sp.np;
+}
+
+// Profiles along the signal's grid (a side within 30 degrees of an axis, see kGridCos): columns
+// across a near-horizontal side, rows across a near-vertical one.
+template <class Signal>
+void sample_grid_profiles(const Signal& sig, const SideGeom& g, double R, double margin, double step_along,
+                          double level_reach, int Kmax, std::size_t max_profiles, RefineScratch& s, SideProfiles& sp) {
+  const bool horizontal = std::abs(g.ny) >= kGridCos;
+  // Along-side axis ax (grid columns for a near-horizontal side), across axis cx.
+  const int ax = horizontal ? 0 : 1, cx = 1 - ax;
+  const double ua[2] = {g.ux, g.uy}, nn[2] = {g.nx, g.ny}, A[2] = {g.a.x, g.a.y};
+  const double gs[2] = {sig.gsx(), sig.gsy()};
+  const int gn[2] = {sig.gw(), sig.gh()};
+  const double ncx = std::abs(nn[cx]);
+  const int sgn = nn[cx] > 0 ? 1 : -1;
+  sp.h = ncx / gs[cx];  // normal distance per grid step across
+  sp.dir_x = cx == 0 ? sgn / ncx : 0.0;
+  sp.dir_y = cx == 1 ? sgn / ncx : 0.0;
+  const double h = sp.h;
+  const double f0 = A[ax] + ua[ax] * margin, f1 = A[ax] + ua[ax] * (g.L - margin);
+  const double g_lo = (std::min(f0, f1) + 0.5) * gs[ax] - 0.5, g_hi = (std::max(f0, f1) + 0.5) * gs[ax] - 0.5;
+  const double g_step = std::max(1.0, step_along * std::abs(ua[ax]) * gs[ax]);
+  const double Rg = R / h;  // half length of the profile, grid steps
+  for (double gg = std::ceil(g_lo); gg <= g_hi && sp.np < max_profiles; gg += g_step) {
+    const int gi = static_cast<int>(std::floor(gg + 0.5));
+    if (gi < 0 || gi >= gn[ax]) continue;
+    const double fa = (gi + 0.5) / gs[ax] - 0.5;  // full-resolution along coordinate
+    const double t = (fa - A[ax]) / ua[ax];
+    const double fc = A[cx] + ua[cx] * t;         // the coarse line's across coordinate
+    const double gc = (fc + 0.5) * gs[cx] - 0.5;
+    // Samples from the inside out, covering [-R, R].
+    const int lo = static_cast<int>(std::floor(gc - Rg)), hi = static_cast<int>(std::ceil(gc + Rg));
+    const int K = hi - lo + 1;
+    if (lo < 0 || hi >= gn[cx] || K > Kmax) continue;
+    const int r0 = sgn > 0 ? lo : hi;
+    const double d0 = sgn > 0 ? (lo - gc) * h : (gc - hi) * h;
+    double* e = s.prof.data() + sp.np * static_cast<std::size_t>(Kmax);
+    if (ax == 0) {
+      for (int i = 0; i < K; ++i) e[i] = sig.grid(gi, r0 + sgn * i);
+    } else {
+      for (int i = 0; i < K; ++i) e[i] = sig.grid(r0 + sgn * i, gi);
+    }
+    const double bx = ax == 0 ? fa : fc, by = ax == 0 ? fc : fa;
+    keep_profile(s, Kmax, level_reach, sp, t, bx, by, d0, K);
+  }
+}
+
+// Profiles along the side's normal, interpolated every kStepAcross px (a side far from an axis).
+template <class Signal>
+void sample_normal_profiles(const Signal& sig, const SideGeom& g, double R, double margin, double step_along,
+                            double level_reach, int Kmax, std::size_t max_profiles, RefineScratch& s,
+                            SideProfiles& sp) {
+  sp.h = kStepAcross;
+  sp.dir_x = g.nx;
+  sp.dir_y = g.ny;
+  for (double t = margin; t <= g.L - margin && sp.np < max_profiles; t += step_along) {
+    const double bx = g.a.x + g.ux * t, by = g.a.y + g.uy * t;
+    double* e = s.prof.data() + sp.np * static_cast<std::size_t>(Kmax);
+    // Both ends (padded by 1e-3 px against rounding) inside the signal's box: so is every
+    // sample between them, which are then read unchecked.
+    const double d_lo = -R - 1e-3, d_hi = -R + (Kmax - 1) * kStepAcross + 1e-3;
+    double unused;
+    if (!sig.sample(bx + g.nx * d_lo, by + g.ny * d_lo, unused) || !sig.sample(bx + g.nx * d_hi, by + g.ny * d_hi, unused)) continue;
+    for (int i = 0; i < Kmax; ++i) {
+      const double d = -R + i * kStepAcross;
+      e[i] = sig.at(bx + g.nx * d, by + g.ny * d);
+    }
+    keep_profile(s, Kmax, level_reach, sp, t, bx, by, -R, Kmax);
+  }
+}
+
+// Edge points of a side with each profile's own levels next to its transition (see
+// LocalProfile), from the previous pass's line (d = 0), weighted by contrast squared (inverse
+// variance): s.pts[0..n), s.bw. Returns the side's contrast where it was measured (a trend along
+// the side mixes surroundings: luma steps down onto a dark pulley and up onto a bright frame
+// along one side).
+double local_side_points(RefineScratch& s, const SideProfiles& sp, int Kmax, double half_window, double min_contrast,
+                         double shift, const CameraIntrinsics* cam, std::size_t& n, double& slope_sum) {
+  // The levels must lie where the side's blur has ended (inside it the position is barely
+  // determined, and the plateau test drops the profile): kLevelSigmas blur sigmas out, the
+  // blur measured from the profiles themselves. On a coarse grid (4:2:0 chroma: a sample
+  // every 2 px) a step spreads over two samples whatever the image's blur: two samples out.
+  const double sigma = side_blur_sigma(s, sp.np, Kmax, sp.h);
+  const double r = std::clamp(std::max(kLevelSigmas * sigma, 2 * sp.h), half_window, kMaxLevelPx);
+  locate_side_local(s, sp.np, Kmax, sp.h, r, half_window, min_contrast, shift, n, slope_sum);
+  double contrast_sum = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t j = static_cast<std::size_t>(s.prof_k2[i]);
+    Point2 p{s.prof_bx[j] + sp.dir_x * s.prof_d[j], s.prof_by[j] + sp.dir_y * s.prof_d[j]};
+    if (cam) p = cam->undistort(p);
+    s.pts[i] = p;
+    contrast_sum += std::abs(s.lev_in[j] - s.lev_out[j]);
+  }
+  return n > 0 ? contrast_sum / static_cast<double>(n) : 0.0;
+}
+
+// Straight-line level trends along a side (inside a + b t, outside c + d t).
+struct SideTrend {
+  double ia, ib, oa, ob;
+};
+
+// Edge points of a side with levels from the trends along it (the coarse pass): s.pts[0..n),
+// unit weights. A profile whose own levels disagree with the trend is crossed by something and
+// skipped. Returns n.
+std::size_t trend_side_points(RefineScratch& s, const SideProfiles& sp, int Kmax, double R, double half_window,
+                              double min_contrast, const SideTrend& tr, const CameraIntrinsics* cam,
+                              double& slope_sum) {
+  std::size_t n = 0;
+  for (std::size_t j = 0; j < sp.np; ++j) {
+    const double* e = s.prof.data() + j * static_cast<std::size_t>(Kmax);
+    double d_edge = 0, slope;
+    const double t = s.prof_t[j];
+    const double in = tr.ia + tr.ib * t, outv = tr.oa + tr.ob * t;
+    const double contrast = in - outv;
+    if (!(std::abs(contrast) > min_contrast)) continue;
+    // (The luma step is negative on a light background: compare with its magnitude.)
+    const double tol = 0.35 * std::abs(contrast);
+    if (std::abs(s.prof_in[j] - in) > tol || std::abs(s.prof_out[j] - outv) > tol) continue;
+    if (!locate_edge(e, s.prof_k[j], s.prof_d0[j], sp.h, R, in, outv, half_window, d_edge, slope)) continue;
+    slope_sum += slope;
+    Point2 p{s.prof_bx[j] + sp.dir_x * d_edge, s.prof_by[j] + sp.dir_y * d_edge};
+    if (cam) p = cam->undistort(p);
+    s.bw[n] = 1.0;
+    s.pts[n++] = p;
+  }
+  return n;
+}
+
+// After a side's robust line fit: the normal oriented outward (the TLS fit leaves its sign free),
+// the kept points' RMS about the line and the line's sigma.
+void finish_side_line(const RefineScratch& s, const SideGeom& g, std::size_t n, int inl, double sigma,
+                      double along_grid, std::size_t k, Line& line, SquareFit& out) {
+  if (line.nx * g.nx + line.ny * g.ny < 0) {
+    line.nx = -line.nx;
+    line.ny = -line.ny;
+    line.c = -line.c;
+  }
+  out.inliers += inl;
+  out.side_profiles[k] = inl;
+  double r2 = 0;  // RMS of the kept edge points about the line
+  for (std::size_t i = 0; i < n; ++i) {
+    if (s.w[i] > 0) r2 += s.res[i] * s.res[i];
+  }
+  out.side_rms_px[k] = std::sqrt(r2 / inl);
+  // Edge errors are correlated over a JPEG block (and a blur's width): the line has about one
+  // independent sample per kErrorCorrelationPx of side, not one per profile. A block is 8
+  // samples of the signal's own grid: 16 image px along a side of 4:2:0 chroma.
+  const double independent = std::min(static_cast<double>(inl), g.L * along_grid / kErrorCorrelationPx);
+  out.line_sigma_px[k] = sigma / std::sqrt(std::max(independent, 1.0));
+}
+
+void fail_side(SquareFit& out, std::size_t k, std::size_t kept, std::size_t profiles) {
+  out.failed_side = static_cast<int>(k);
+  out.failed_kept = static_cast<int>(kept);
+  out.failed_profiles = static_cast<int>(profiles);
+}
+
 template <class Signal>
 bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, double half_window, double level_reach,
               double step_along, double min_contrast, bool sides_optional, bool local_levels, double max_shift,
               const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out) {
   // Profile storage stride: the 0.5 px normal profile is the longest kind.
   const int Kmax = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
+  const std::size_t max_profiles = std::min(s.pts.size(), s.prof.size() / static_cast<std::size_t>(Kmax));
   out.samples = 0;
   out.inliers = 0;
   double sigma_sum = 0;
@@ -477,177 +664,57 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       return false;
     }
     const double ux = (b.x - a.x) / L, uy = (b.y - a.y) / L;
-    const double nx = uy, ny = -ux;  // outward for TL, TR, BR, BL on screen
+    const SideGeom g{a, L, ux, uy, uy, -ux};
     const double margin = R + 2;
-    // Profiles across the edge (stored: their levels are fitted along the side first). Profile j
-    // has K_j samples at normal distances d0_j + i h; its point at distance d is
-    // (bx_j, by_j) + d (dir_x, dir_y).
-    std::size_t np = 0;
-    const std::size_t max_profiles = std::min(s.pts.size(), s.prof.size() / static_cast<std::size_t>(Kmax));
-    double h = kStepAcross, dir_x = nx, dir_y = ny;
-    auto keep = [&](double t, double bx, double by, double d0, int K) {
-      const double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
-      s.prof_t[np] = t;
-      s.prof_bx[np] = bx;
-      s.prof_by[np] = by;
-      s.prof_d0[np] = d0;
-      s.prof_k[np] = K;
-      // Levels just beyond the centred window, not at the profile's far ends: nearby dark parts
-      // (a pulley's rim a few px outside a landmark's corner) must not enter them.
-      s.prof_in[np] = level_at(e, K, d0, h, -level_reach);
-      s.prof_out[np] = level_at(e, K, d0, h, level_reach);
-      ++np;
-    };
-    const bool horizontal = std::abs(ny) >= kGridCos, vertical = std::abs(nx) >= kGridCos;
-    if (horizontal || vertical) {
-      // Along-side axis ax (grid columns for a near-horizontal side), across axis cx.
-      const int ax = horizontal ? 0 : 1, cx = 1 - ax;
-      const double ua[2] = {ux, uy}, nn[2] = {nx, ny}, A[2] = {a.x, a.y};
-      const double gs[2] = {sig.gsx(), sig.gsy()};
-      const int gn[2] = {sig.gw(), sig.gh()};
-      const double ncx = std::abs(nn[cx]);
-      const int sgn = nn[cx] > 0 ? 1 : -1;
-      h = ncx / gs[cx];  // normal distance per grid step across
-      dir_x = cx == 0 ? sgn / ncx : 0.0;
-      dir_y = cx == 1 ? sgn / ncx : 0.0;
-      const double f0 = A[ax] + ua[ax] * margin, f1 = A[ax] + ua[ax] * (L - margin);
-      const double g_lo = (std::min(f0, f1) + 0.5) * gs[ax] - 0.5, g_hi = (std::max(f0, f1) + 0.5) * gs[ax] - 0.5;
-      const double g_step = std::max(1.0, step_along * std::abs(ua[ax]) * gs[ax]);
-      const double Rg = R / h;  // half length of the profile, grid steps
-      for (double g = std::ceil(g_lo); g <= g_hi && np < max_profiles; g += g_step) {
-        const int gi = static_cast<int>(std::floor(g + 0.5));
-        if (gi < 0 || gi >= gn[ax]) continue;
-        const double fa = (gi + 0.5) / gs[ax] - 0.5;  // full-resolution along coordinate
-        const double t = (fa - A[ax]) / ua[ax];
-        const double fc = A[cx] + ua[cx] * t;         // the coarse line's across coordinate
-        const double gc = (fc + 0.5) * gs[cx] - 0.5;
-        // Samples from the inside out, covering [-R, R].
-        const int lo = static_cast<int>(std::floor(gc - Rg)), hi = static_cast<int>(std::ceil(gc + Rg));
-        const int K = hi - lo + 1;
-        if (lo < 0 || hi >= gn[cx] || K > Kmax) continue;
-        const int r0 = sgn > 0 ? lo : hi;
-        const double d0 = sgn > 0 ? (lo - gc) * h : (gc - hi) * h;
-        double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
-        if (ax == 0) {
-          for (int i = 0; i < K; ++i) e[i] = sig.grid(gi, r0 + sgn * i);
-        } else {
-          for (int i = 0; i < K; ++i) e[i] = sig.grid(r0 + sgn * i, gi);
-        }
-        const double bx = ax == 0 ? fa : fc, by = ax == 0 ? fc : fa;
-        keep(t, bx, by, d0, K);
-      }
+    SideProfiles sp;
+    if (std::abs(g.ny) >= kGridCos || std::abs(g.nx) >= kGridCos) {
+      sample_grid_profiles(sig, g, R, margin, step_along, level_reach, Kmax, max_profiles, s, sp);
     } else {
-      for (double t = margin; t <= L - margin && np < max_profiles; t += step_along) {
-        const double bx = a.x + ux * t, by = a.y + uy * t;
-        double* e = s.prof.data() + np * static_cast<std::size_t>(Kmax);
-        // Both ends (padded by 1e-3 px against rounding) inside the signal's box: so is every
-        // sample between them, which are then read unchecked.
-        const double d_lo = -R - 1e-3, d_hi = -R + (Kmax - 1) * kStepAcross + 1e-3;
-        double unused;
-        if (!sig.sample(bx + nx * d_lo, by + ny * d_lo, unused) || !sig.sample(bx + nx * d_hi, by + ny * d_hi, unused)) continue;
-        for (int i = 0; i < Kmax; ++i) {
-          const double d = -R + i * kStepAcross;
-          e[i] = sig.at(bx + nx * d, by + ny * d);
-        }
-        keep(t, bx, by, -R, Kmax);
-      }
+      sample_normal_profiles(sig, g, R, margin, step_along, level_reach, Kmax, max_profiles, s, sp);
     }
+    const std::size_t np = sp.np;
     // A side without a usable step: fatal for the primary signal; for luma (sides_optional) the
     // side keeps its chroma line (contrast 0 gives it no weight in the merge).
     out.contrast[k] = 0;
     if (np < static_cast<std::size_t>(kMinInliers)) {
       if (sides_optional) continue;
-      out.failed_side = static_cast<int>(k);
-      out.failed_kept = 0;
-      out.failed_profiles = static_cast<int>(np);
+      fail_side(out, k, 0, np);
       return false;
     }
-    double ia, ib, oa, ob;
-    fit_trend(s.prof_t, s.prof_in, np, s.tmp, ia, ib);
-    fit_trend(s.prof_t, s.prof_out, np, s.tmp, oa, ob);
+    SideTrend tr;
+    fit_trend(s.prof_t, s.prof_in, np, s.tmp, tr.ia, tr.ib);
+    fit_trend(s.prof_t, s.prof_out, np, s.tmp, tr.oa, tr.ob);
     const double t_mid = 0.5 * L;
-    out.contrast[k] = std::abs((ia + ib * t_mid) - (oa + ob * t_mid));
+    out.contrast[k] = std::abs((tr.ia + tr.ib * t_mid) - (tr.oa + tr.ob * t_mid));
     std::size_t n = 0;
     double slope_sum = 0;
-    // From the previous pass's line (d = 0), each profile with its own levels next to its
-    // transition (see LocalProfile), weighted by its contrast squared (inverse variance).
-    auto run_local = [&](double shift) {
-      // The levels must lie where the side's blur has ended (inside it the position is barely
-      // determined, and the plateau test drops the profile): kLevelSigmas blur sigmas out, the
-      // blur measured from the profiles themselves. On a coarse grid (4:2:0 chroma: a sample
-      // every 2 px) a step spreads over two samples whatever the image's blur: two samples out.
-      const double sigma = side_blur_sigma(s, np, Kmax, h);
-      const double r = std::clamp(std::max(kLevelSigmas * sigma, 2 * h), half_window, kMaxLevelPx);
-      locate_side_local(s, np, Kmax, h, r, half_window, min_contrast, shift, n, slope_sum);
-      double contrast_sum = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        const std::size_t j = static_cast<std::size_t>(s.prof_k2[i]);
-        Point2 p{s.prof_bx[j] + dir_x * s.prof_d[j], s.prof_by[j] + dir_y * s.prof_d[j]};
-        if (cam) p = cam->undistort(p);
-        s.pts[i] = p;
-        contrast_sum += std::abs(s.lev_in[j] - s.lev_out[j]);
+    if (local_levels) {
+      out.contrast[k] = local_side_points(s, sp, Kmax, half_window, min_contrast, max_shift, cam, n, slope_sum);
+    } else {
+      n = trend_side_points(s, sp, Kmax, R, half_window, min_contrast, tr, cam, slope_sum);
+      // The coarse pass's levels come from a trend along the side, taken far out (the corners may
+      // be a few px off): where a texture or a bar runs along the whole side right beyond the edge
+      // no profile agrees with the trend. Then this side too is located with local levels, letting
+      // the edge lie as far from the coarse line as the profiles allow.
+      if (n < static_cast<std::size_t>(kMinInliers)) {
+        out.contrast[k] =
+            local_side_points(s, sp, Kmax, half_window, min_contrast, R - kMaxLevelPx - 1.6, cam, n, slope_sum);
       }
-      // The side's contrast where it was measured (a trend along the side mixes surroundings:
-      // luma steps down onto a dark pulley and up onto a bright frame along one side).
-      out.contrast[k] = n > 0 ? contrast_sum / static_cast<double>(n) : 0.0;
-    };
-    if (local_levels) run_local(max_shift);
-    for (std::size_t j = 0; j < np && !local_levels; ++j) {
-      const double* e = s.prof.data() + j * static_cast<std::size_t>(Kmax);
-      double d_edge = 0, slope;
-      const double t = s.prof_t[j];
-      const double in = ia + ib * t, outv = oa + ob * t;
-      const double contrast = in - outv;
-      if (!(std::abs(contrast) > min_contrast)) continue;
-      // A profile whose own levels disagree with the side's is crossed by something: skip it.
-      // (The luma step is negative on a light background: compare with its magnitude.)
-      const double tol = 0.35 * std::abs(contrast);
-      if (std::abs(s.prof_in[j] - in) > tol || std::abs(s.prof_out[j] - outv) > tol) continue;
-      if (!locate_edge(e, s.prof_k[j], s.prof_d0[j], h, R, in, outv, half_window, d_edge, slope)) continue;
-      slope_sum += slope;
-      Point2 p{s.prof_bx[j] + dir_x * d_edge, s.prof_by[j] + dir_y * d_edge};
-      if (cam) p = cam->undistort(p);
-      s.bw[n] = 1.0;
-      s.pts[n++] = p;
     }
-    // The coarse pass's levels come from a trend along the side, taken far out (the corners may
-    // be a few px off): where a texture or a bar runs along the whole side right beyond the edge
-    // no profile agrees with the trend. Then this side too is located with local levels, letting
-    // the edge lie as far from the coarse line as the profiles allow.
-    if (!local_levels && n < static_cast<std::size_t>(kMinInliers)) run_local(R - kMaxLevelPx - 1.6);
     out.samples += static_cast<int>(np);
     out.sharpness[k] = n > 0 ? slope_sum / static_cast<double>(n) : 0.0;
     double sigma = 0;
     int inl = 0;
     if (!fit_line_robust(s, n, lines[k], sigma, inl)) {
       if (!sides_optional) {
-        out.failed_side = static_cast<int>(k);
-        out.failed_kept = static_cast<int>(n);
-        out.failed_profiles = static_cast<int>(np);
+        fail_side(out, k, n, np);
         return false;
       }
       out.contrast[k] = 0;
       continue;
     }
-    // Keep the normal pointing outward (the TLS fit leaves its sign free).
-    if (lines[k].nx * nx + lines[k].ny * ny < 0) {
-      lines[k].nx = -lines[k].nx;
-      lines[k].ny = -lines[k].ny;
-      lines[k].c = -lines[k].c;
-    }
-    out.inliers += inl;
-    out.side_profiles[k] = inl;
-    double r2 = 0;  // RMS of the kept edge points about the line
-    for (std::size_t i = 0; i < n; ++i) {
-      if (s.w[i] > 0) r2 += s.res[i] * s.res[i];
-    }
-    out.side_rms_px[k] = std::sqrt(r2 / inl);
-    // Edge errors are correlated over a JPEG block (and a blur's width): the line has about one
-    // independent sample per kErrorCorrelationPx of side, not one per profile. A block is 8
-    // samples of the signal's own grid: 16 image px along a side of 4:2:0 chroma.
     const double along_grid = std::abs(ux) >= std::abs(uy) ? sig.gsx() : sig.gsy();
-    const double independent = std::min(static_cast<double>(inl), L * along_grid / kErrorCorrelationPx);
-    out.line_sigma_px[k] = sigma / std::sqrt(std::max(independent, 1.0));
+    finish_side_line(s, g, n, inl, sigma, along_grid, k, lines[k], out);
     sigma_sum += sigma;
   }
   out.edge_sigma_px = sigma_sum / 4;

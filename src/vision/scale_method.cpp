@@ -63,24 +63,13 @@ std::vector<ScaleSquare> find_squares_scale(const BgrView& frame, const VisionCo
   return out;
 }
 
-void detect_scale(const BgrView& frame, const VisionConfig& cfg, DetectionResult& out) {
-  out.ok = false;
-  out.error.clear();
-  out.mode = "scale";
-  out.tracked = false;
-  out.landmarks.clear();
-  out.has_effector = false;
-  out.scale_px_per_mm = 0;
-  const std::vector<ScaleSquare> squares = find_squares_scale(frame, cfg);
-  if (squares.empty()) {
-    out.error = "no red square found";
-    return;
-  }
-  // Classify by size: the effector is the square that is effector/pulley times larger than
-  // the others; the upper-left pulley is the topmost-leftmost of the others.
-  const auto& ul_cfg = cfg.fixed_landmarks.front();
-  const double ratio = cfg.effector_size_mm / ul_cfg.size_mm;
-  int eff = -1, ul = -1;
+namespace {
+
+// Classify by size: the effector is the square that is effector/pulley times larger than the
+// others (-1 if none); the upper-left pulley the topmost-leftmost of the others (-1 if none).
+void pick_effector_and_ul(const std::vector<ScaleSquare>& squares, double ratio, int& eff, int& ul) {
+  eff = -1;
+  ul = -1;
   double best = 0.2;
   for (std::size_t i = 0; i < squares.size(); ++i) {
     for (std::size_t j = 0; j < squares.size(); ++j) {
@@ -102,6 +91,41 @@ void detect_scale(const BgrView& frame, const VisionConfig& cfg, DetectionResult
       ul = static_cast<int>(j);
     }
   }
+}
+
+LandmarkResult scale_landmark(const ScaleSquare& q, const std::string& name, double size_mm, bool fixed,
+                              double scale) {
+  LandmarkResult l;
+  l.name = name;
+  l.size_mm = size_mm;
+  l.fixed = fixed;
+  l.corners_px = q.corners_px;
+  l.center_px = q.center_px;
+  l.side_px = q.side_px;
+  l.measured_size_mm = q.side_px / scale;
+  l.edge_sigma_px = 0.5;
+  return l;
+}
+
+}  // namespace
+
+void detect_scale(const BgrView& frame, const VisionConfig& cfg, DetectionResult& out) {
+  out.ok = false;
+  out.error.clear();
+  out.mode = "scale";
+  out.tracked = false;
+  out.landmarks.clear();
+  out.has_effector = false;
+  out.scale_px_per_mm = 0;
+  const std::vector<ScaleSquare> squares = find_squares_scale(frame, cfg);
+  if (squares.empty()) {
+    out.error = "no red square found";
+    return;
+  }
+  const auto& ul_cfg = cfg.fixed_landmarks.front();
+  const double ratio = cfg.effector_size_mm / ul_cfg.size_mm;
+  int eff, ul;
+  pick_effector_and_ul(squares, ratio, eff, ul);
   if (ul < 0) {
     out.error = "landmark " + ul_cfg.name + " not found";
     return;
@@ -109,30 +133,13 @@ void detect_scale(const BgrView& frame, const VisionConfig& cfg, DetectionResult
   const ScaleSquare& u = squares[static_cast<std::size_t>(ul)];
   const double scale = dist(u.corners_px[0], u.corners_px[1]) / ul_cfg.size_mm;  // top edge / size
   out.scale_px_per_mm = scale;
-  LandmarkResult lu;
-  lu.name = ul_cfg.name;
-  lu.size_mm = ul_cfg.size_mm;
-  lu.corners_px = u.corners_px;
-  lu.center_px = u.center_px;
-  lu.side_px = u.side_px;
-  lu.measured_size_mm = u.side_px / scale;
-  lu.edge_sigma_px = 0.5;
-  out.landmarks.push_back(lu);
+  out.landmarks.push_back(scale_landmark(u, ul_cfg.name, ul_cfg.size_mm, true, scale));
   if (eff < 0) {
     out.error = "effector landmark not found";
     return;
   }
   const ScaleSquare& e = squares[static_cast<std::size_t>(eff)];
-  LandmarkResult le;
-  le.name = "effector";
-  le.size_mm = cfg.effector_size_mm;
-  le.fixed = false;
-  le.corners_px = e.corners_px;
-  le.center_px = e.center_px;
-  le.side_px = e.side_px;
-  le.measured_size_mm = e.side_px / scale;
-  le.edge_sigma_px = 0.5;
-  out.landmarks.push_back(le);
+  out.landmarks.push_back(scale_landmark(e, "effector", cfg.effector_size_mm, false, scale));
   out.has_effector = true;
   out.effector.center_px = e.center_px;
   const double dx = e.center_px.x - u.center_px.x, dy = e.center_px.y - u.center_px.y;
