@@ -372,11 +372,40 @@ double fine_reach(double window_px, double max_shift) {
   return LocalProfile{e, K, d0, h}.level(c);
 }
 
+// The profiles of a side whose located edge (locate_side_local) has a clean transition: their
+// indices (s.prof_k2[0..n)) and base weights (s.bw: contrast squared); the sum of the slopes of
+// every located edge and their count.
+void keep_clean_profiles(RefineScratch& s, std::size_t np, int stride, double h, double r, double level_noise,
+                         std::size_t& n, double& slope_sum, std::size_t& slope_n) {
+  const std::size_t st = static_cast<std::size_t>(stride);
+  auto prof = [&](std::size_t j) { return LocalProfile{s.prof.data() + j * st, s.prof_k[j], s.prof_d0[j], h}; };
+  n = 0;
+  slope_sum = 0;
+  slope_n = 0;
+  for (std::size_t j = 0; j < np; ++j) {
+    double slope;
+    // Still moving after three rounds: its levels lie on a slope (a blur wider than r, clutter).
+    if (!s.prof_ok[j] || s.prof_move[j] > kRereadPx) continue;
+    const bool clean = clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, level_noise, slope);
+    // The side's sharpness from every profile whose edge was located, clean or not: the edge
+    // tests pass the noisy profiles that happen to look steep more often than the others (luma
+    // at 3-5 DN noise on a 36 DN step: 1.15-1.3x as steep as its excess red, kept alone).
+    const LocalProfile p = prof(j);
+    const double d = s.prof_d[j];
+    slope_sum += ((p.value(d - 1) - s.lev_out[j]) - (p.value(d + 1) - s.lev_out[j])) / (s.lev_in[j] - s.lev_out[j]) / 2;
+    ++slope_n;
+    if (!clean) continue;
+    const double c = s.lev_in[j] - s.lev_out[j];
+    s.bw[n] = c * c;
+    s.prof_k2[n++] = static_cast<int>(j);
+  }
+}
+
 // Every profile of a side with local levels (see LocalProfile). Fills s.prof_d (the edge of each
 // profile), and for the n accepted ones their indices (s.prof_k2) and base weights (s.bw: the
 // contrast squared, their inverse variance).
 void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, double r, double w, double min_contrast,
-                       double max_shift, std::size_t& n, double& slope_sum) {
+                       double max_shift, std::size_t& n, double& slope_sum, std::size_t& slope_n) {
   constexpr std::size_t kNb = kLevelNeighbours;
   const std::size_t st = static_cast<std::size_t>(stride);
   auto prof = [&](std::size_t j) { return LocalProfile{s.prof.data() + j * st, s.prof_k[j], s.prof_d0[j], h}; };
@@ -438,18 +467,7 @@ void locate_side_local(RefineScratch& s, std::size_t np, int stride, double h, d
     if (s.prof_ok[j]) dev += std::abs(s.prof_in[j] - s.lev_in[j]), ++m;
   }
   const double level_noise = m > 0 ? 1.2533 * dev / static_cast<double>(m) : 0.0;
-  n = 0;
-  slope_sum = 0;
-  for (std::size_t j = 0; j < np; ++j) {
-    double slope;
-    // Still moving after three rounds: its levels lie on a slope (a blur wider than r, clutter).
-    if (!s.prof_ok[j] || s.prof_move[j] > kRereadPx) continue;
-    if (!clean_transition(prof(j), s.prof_d[j], s.lev_in[j], s.lev_out[j], r + 0.5, level_noise, slope)) continue;
-    const double c = s.lev_in[j] - s.lev_out[j];
-    slope_sum += slope;
-    s.bw[n] = c * c;
-    s.prof_k2[n++] = static_cast<int>(j);
-  }
+  keep_clean_profiles(s, np, stride, h, r, level_noise, n, slope_sum, slope_n);
 }
 
 // Within this angle of an axis a side's profiles run along the signal's grid (columns across a
@@ -564,14 +582,15 @@ void sample_normal_profiles(const Signal& sig, const SideGeom& g, double R, doub
 // the side mixes surroundings: luma steps down onto a dark pulley and up onto a bright frame
 // along one side).
 double local_side_points(RefineScratch& s, const SideProfiles& sp, int Kmax, double half_window, double min_contrast,
-                         double shift, const CameraIntrinsics* cam, std::size_t& n, double& slope_sum) {
+                         double shift, const CameraIntrinsics* cam, std::size_t& n, double& slope_sum,
+                         std::size_t& slope_n) {
   // The levels must lie where the side's blur has ended (inside it the position is barely
   // determined, and the plateau test drops the profile): kLevelSigmas blur sigmas out, the
   // blur measured from the profiles themselves. On a coarse grid (4:2:0 chroma: a sample
   // every 2 px) a step spreads over two samples whatever the image's blur: two samples out.
   const double sigma = side_blur_sigma(s, sp.np, Kmax, sp.h);
   const double r = std::clamp(std::max(kLevelSigmas * sigma, 2 * sp.h), half_window, kMaxLevelPx);
-  locate_side_local(s, sp.np, Kmax, sp.h, r, half_window, min_contrast, shift, n, slope_sum);
+  locate_side_local(s, sp.np, Kmax, sp.h, r, half_window, min_contrast, shift, n, slope_sum, slope_n);
   double contrast_sum = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t j = static_cast<std::size_t>(s.prof_k2[i]);
@@ -688,21 +707,23 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     out.contrast[k] = std::abs((tr.ia + tr.ib * t_mid) - (tr.oa + tr.ob * t_mid));
     std::size_t n = 0;
     double slope_sum = 0;
+    std::size_t slope_n = 0;  // profiles slope_sum is over
     if (local_levels) {
-      out.contrast[k] = local_side_points(s, sp, Kmax, half_window, min_contrast, max_shift, cam, n, slope_sum);
+      out.contrast[k] = local_side_points(s, sp, Kmax, half_window, min_contrast, max_shift, cam, n, slope_sum, slope_n);
     } else {
       n = trend_side_points(s, sp, Kmax, R, half_window, min_contrast, tr, cam, slope_sum);
+      slope_n = n;
       // The coarse pass's levels come from a trend along the side, taken far out (the corners may
       // be a few px off): where a texture or a bar runs along the whole side right beyond the edge
       // no profile agrees with the trend. Then this side too is located with local levels, letting
       // the edge lie as far from the coarse line as the profiles allow.
       if (n < static_cast<std::size_t>(kMinInliers)) {
         out.contrast[k] =
-            local_side_points(s, sp, Kmax, half_window, min_contrast, R - kMaxLevelPx - 1.6, cam, n, slope_sum);
+            local_side_points(s, sp, Kmax, half_window, min_contrast, R - kMaxLevelPx - 1.6, cam, n, slope_sum, slope_n);
       }
     }
     out.samples += static_cast<int>(np);
-    out.sharpness[k] = n > 0 ? slope_sum / static_cast<double>(n) : 0.0;
+    out.sharpness[k] = n > 0 && slope_n > 0 ? slope_sum / static_cast<double>(slope_n) : 0.0;
     double sigma = 0;
     int inl = 0;
     if (!fit_line_robust(s, n, lines[k], sigma, inl)) {
@@ -780,6 +801,78 @@ bool finish_geometry(const std::array<Line, 4>& lines, const CameraIntrinsics* c
   return true;
 }
 
+namespace {
+
+// Is a BGR image's chroma its own, pixel by pixel? The edge slopes tell (refine_merge), but
+// noise blunts them: at 3-5 DN on a 36 DN luma step, luma's edges look 1.1-1.2x as steep as the
+// same edges in excess red, and the luma line was weighted 8 : 1 where its errors were twice the
+// excess red's (random noisy scenes, uncompressed: the pulley landmarks' lines 2x worse merged
+// than excess red alone). The paper's pixel-scale texture (sensor noise, grain) tells too: in a
+// camera's own pixels excess red carries more of it than luma (independent channel noise:
+// variance 0.85 against 0.45 of a channel's, more with red's shot noise; a grain of the paper's
+// colour (E / Y)^2 ~ 1.6), while chroma decoded from a JPEG has lost most of it (quantised,
+// upsampled). The ratio of the two energies (squared second differences along rows) inside the
+// square, away from every side's blur, median of 3 x 3 patches (a cable or a speck across a few
+// does not decide); -1 where unknown (planes: their subsampling is known) or the paper shows no
+// texture. Rounding alone can give a JPEG decode's flat paper a high ratio too, so it counts
+// only where the edges are not clearly softer in chroma (kSharpNoisy; JPEG decodes: 0.55-0.78).
+constexpr double kFullResNoiseRatio = 1.0;
+constexpr double kSharpNoisy = 0.8;
+
+double interior_noise_ratio(const LumaSignal&, const SquareFit&, RefineScratch&) { return -1; }
+
+double interior_noise_ratio(const BgrLumaSignal& sig, const SquareFit& f, RefineScratch&) {
+  const BgrView& v = sig.bgr;
+  const double half = 0.3 * f.side_px;
+  const int x0 = std::max(1, static_cast<int>(f.center_px.x - half)), x1 = std::min(v.width - 2, static_cast<int>(f.center_px.x + half));
+  const int y0 = std::max(0, static_cast<int>(f.center_px.y - half)), y1 = std::min(v.height - 1, static_cast<int>(f.center_px.y + half));
+  if (x1 - x0 < 6 || y1 - y0 < 6) return -1;
+  std::array<double, 9> se{}, sy{}, ratio{};
+  for (int y = y0; y <= y1; ++y) {
+    const std::uint8_t* row = v.data + static_cast<std::ptrdiff_t>(y) * v.stride;
+    const std::size_t py = static_cast<std::size_t>(3 * (y - y0) / (y1 - y0 + 1));
+    for (int x = x0; x <= x1; ++x) {
+      const std::uint8_t* p = row + 3 * x;
+      const double de = bgr_excess_red(p - 3) - 2 * bgr_excess_red(p) + bgr_excess_red(p + 3);
+      const double dy = bgr_luma(p - 3) - 2 * bgr_luma(p) + bgr_luma(p + 3);
+      const std::size_t i = 3 * py + static_cast<std::size_t>(3 * (x - x0) / (x1 - x0 + 1));
+      se[i] += de * de;
+      sy[i] += dy * dy;
+    }
+  }
+  const double pixels = (x1 - x0 + 1) * (y1 - y0 + 1) / 9.0;
+  for (std::size_t i = 0; i < 9; ++i) {
+    if (sy[i] < 0.05 * pixels) return -1;  // below 0.2 DN of texture: nothing to tell by
+    ratio[i] = se[i] / sy[i];
+  }
+  std::nth_element(ratio.begin(), ratio.begin() + 4, ratio.end());
+  return ratio[4];
+}
+
+// How far chroma counts as full resolution (0..1; see refine_merge): known coarse on subsampled
+// planes; on BGR it may be a JPEG decode (chroma upsampled from half resolution: edges ~0.7 as
+// steep as luma's on data/frames, 0.93 at most per landmark) or a true full-resolution image
+// (0.97-1.03 on renders), compared on the sides both signals measured.
+template <class Luma>
+double chroma_full_resolution(const Luma& sig, const SquareFit& first, const SquareFit& second,
+                              RefineScratch& scratch, bool chroma_subsampled) {
+  if (chroma_subsampled) return 0;
+  double sharp = 0;
+  int sides = 0;  // measured on both signals (a side without luma edges tells nothing)
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (!(first.sharpness[k] > 0 && second.sharpness[k] > 0)) continue;
+    sharp += first.sharpness[k] / second.sharpness[k];
+    ++sides;
+  }
+  sharp = sides > 0 ? sharp / sides : 0.0;
+  // Noise blunts that test (see interior_noise_ratio): a BGR image whose chroma carries more
+  // pixel-scale texture than its luma, with edges not clearly softer, is its own.
+  if (sharp > kSharpNoisy && interior_noise_ratio(sig, first, scratch) > kFullResNoiseRatio) return 1;
+  return std::clamp((sharp - kSharpCoarse) / (kSharpFull - kSharpCoarse), 0.0, 1.0);
+}
+
+}  // namespace
+
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
                   RefineScratch& scratch, SquareFit& out, double step_along_px, bool chroma_subsampled) {
@@ -794,15 +887,7 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     return;
   }
   std::array<Line, 4> merged = first.lines;
-  // Is the chroma full resolution? Known coarse on subsampled planes; on BGR it may be a JPEG
-  // decode (chroma upsampled from half resolution: edges ~0.7 as steep as luma's on data/frames,
-  // 0.93 at most per landmark) or a true full-resolution image (0.97-1.03 on renders).
-  double full_res = 0;
-  if (!chroma_subsampled) {
-    double sharp = 0;
-    for (std::size_t k = 0; k < 4; ++k) sharp += 0.25 * first.sharpness[k] / std::max(second.sharpness[k], 1e-9);
-    full_res = std::clamp((sharp - kSharpCoarse) / (kSharpFull - kSharpCoarse), 0.0, 1.0);
-  }
+  const double full_res = chroma_full_resolution(sig, first, second, scratch, chroma_subsampled);
   for (std::size_t k = 0; k < 4; ++k) {
     Line b = lines[k];
     const Line& a = first.lines[k];

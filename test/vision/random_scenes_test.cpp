@@ -210,10 +210,10 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       EXPECT_LE(med, light ? 0.08 : 0.15) << sim::condition_name(c);
     }
     // The uncompressed corner target (0.05 px) holds where nothing along a side is as red or as
-    // sharp as the landmark's edge: light noise 0.025, tilt 0.030, plane offset 0.023,
-    // distractors 0.012 px.
-    const bool raw_target = light || c == SceneCondition::tilt || c == SceneCondition::plane_offset ||
-                            c == SceneCondition::distractors;
+    // sharp as the landmark's edge: light noise 0.023, lens distortion 0.032, tilt 0.030, plane
+    // offset 0.023, distractors 0.012 px.
+    const bool raw_target = light || c == SceneCondition::distortion || c == SceneCondition::tilt ||
+                            c == SceneCondition::plane_offset || c == SceneCondition::distractors;
     if (raw_target && n >= 20) {
       EXPECT_LE(rms(st.corner_raw), 0.05) << sim::condition_name(c);
     }
@@ -240,7 +240,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   if (n >= 20 && !only) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
     EXPECT_GE(pooled.found, static_cast<int>(0.9 * pooled.frames));   // 281 of 304
-    EXPECT_LE(rms(pooled.corner_raw), 0.095);                          // 0.084 px
+    EXPECT_LE(rms(pooled.corner_raw), 0.085);                          // 0.075 px
     EXPECT_LE(rms(pooled.corner_q85), 0.19);                           // 0.169 px
     EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.085);                    // 0.073 mm
     EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.32);                    // 0.291 mm
