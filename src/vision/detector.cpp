@@ -158,6 +158,7 @@ struct LandmarkDetector::Impl {
     result.error.clear();
     result.mode = mode_name(mode);
     result.tracked = false;
+    result.full_frame_needed = false;
     result.landmarks.clear();
     result.has_effector = false;
     result.scale_px_per_mm = 0;
@@ -235,6 +236,12 @@ struct LandmarkDetector::Impl {
   void run(const Signal& sig, const Luma& luma, int width, int height, Build build) {
     if (cfg.tracking && tracking_valid && track(sig, luma, width, height, build)) {
       result.tracked = true;
+    } else if (windows_only) {
+      // A partial frame: the full-frame search would read what was not decoded.
+      tracking_valid = false;
+      result.full_frame_needed = true;
+      set_error("tracking lost: the whole frame is needed");
+      return;
     } else if (!full_frame(sig, luma, width, height, build)) {
       tracking_valid = false;
       return;
@@ -577,6 +584,7 @@ struct LandmarkDetector::Impl {
 
   int frame_w = 0, frame_h = 0;
   int seen_w = 0, seen_h = 0;  ///< size of the last frame given, measured or not
+  bool windows_only = false;   ///< detect_windows(): the frame is valid inside the windows only
 };
 
 Result<LandmarkDetector> LandmarkDetector::create(const VisionConfig& cfg, std::optional<CameraIntrinsics> intrinsics) {
@@ -638,6 +646,36 @@ LandmarkDetector& LandmarkDetector::operator=(LandmarkDetector&&) noexcept = def
 LandmarkDetector::~LandmarkDetector() = default;
 
 void LandmarkDetector::reset_tracking() { impl_->tracking_valid = false; }
+
+int LandmarkDetector::tracking_windows(std::span<PixelRect> out) const {
+  const Impl& d = *impl_;
+  const std::size_t n = d.cfg.fixed_landmarks.size() + 1;
+  if (!d.cfg.tracking || !d.tracking_valid || d.mode == Mode::Scale || out.size() < n) return 0;
+  // What track() reads: the predicted quadrilateral (last corners plus velocity; the fixed
+  // landmarks' kept fit is their last quadrilateral too), the window search's margin around it,
+  // and beyond that the edge profiles' reach (refine: window + 7 px, levels, reddish sides 6 px).
+  const double pad = d.cfg.tracking_margin_px + d.cfg.edge_window_px + 16.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (const Point2& p : d.track_quad[i]) {
+      const double x = p.x + d.track_velocity[i].x, y = p.y + d.track_velocity[i].y;
+      x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+    }
+    PixelRect& r = out[i];
+    r.x0 = std::clamp(static_cast<int>(std::floor(x0 - pad)), 0, d.seen_w);
+    r.y0 = std::clamp(static_cast<int>(std::floor(y0 - pad)), 0, d.seen_h);
+    r.x1 = std::clamp(static_cast<int>(std::ceil(x1 + pad)) + 1, 0, d.seen_w);
+    r.y1 = std::clamp(static_cast<int>(std::ceil(y1 + pad)) + 1, 0, d.seen_h);
+  }
+  return static_cast<int>(n);
+}
+
+const DetectionResult& LandmarkDetector::detect_windows(const YCbCrView& frame) {
+  impl_->windows_only = true;
+  const DetectionResult& r = detect(frame);
+  impl_->windows_only = false;
+  return r;
+}
 long LandmarkDetector::fixed_refits() const { return impl_->fixed_refits; }
 std::string_view LandmarkDetector::mode() const { return mode_name(impl_->mode); }
 

@@ -18,6 +18,14 @@ struct PlaneView {
   const std::uint8_t* row(int y) const { return data + static_cast<std::ptrdiff_t>(y) * stride; }
 };
 
+/// A rectangle of image pixels, [x0, x1) x [y0, y1), px: what a partial decode must fill (the
+/// detector's tracking windows, handed from the vision stage to the JPEG decoder).
+struct PixelRect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  bool empty() const { return x1 <= x0 || y1 <= y0; }
+  bool operator==(const PixelRect&) const = default;
+};
+
 /// Full-range BT.601 YCbCr (JPEG) planes as a webcam's MJPEG decodes to. Chroma planes may be
 /// subsampled (4:2:0: half width and height, 4:2:2: half width); their sizes say which.
 struct YCbCrView {

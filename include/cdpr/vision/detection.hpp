@@ -56,6 +56,9 @@ struct DetectionResult {
   std::string error;            ///< one line; empty when ok
   std::string_view mode;        ///< measurement used: scale | similarity | homography | pose
   bool tracked = false;         ///< found by searching windows around the last positions
+  /// detect_windows() only: tracking could not measure the frame from its windows; decode the
+  /// whole frame and call detect() (nothing outside the windows was read).
+  bool full_frame_needed = false;
   std::vector<LandmarkResult> landmarks;  ///< fixed landmarks first (config order), effector last
   bool has_effector = false;
   EffectorResult effector;

@@ -19,6 +19,7 @@
 
 #include <memory>
 #include <optional>
+#include <span>
 
 #include "cdpr/core/image.hpp"
 #include "cdpr/core/result.hpp"
@@ -43,6 +44,17 @@ class LandmarkDetector {
   const DetectionResult& detect(const YCbCrView& frame);
   /// Interleaved BGR (files, tests).
   const DetectionResult& detect_bgr(const BgrView& frame);
+
+  /// Tracking: the image rectangles the next detect_windows() reads, one per landmark (its
+  /// predicted box plus vision.tracking_margin_px and the edge profiles' reach, clipped to the
+  /// last frame), written to `out`. Returns their count; 0 when the next frame is searched whole
+  /// (tracking off or lost, no frame yet, mode scale) or `out` has too little room.
+  int tracking_windows(std::span<PixelRect> out) const;
+  /// detect() for a frame whose pixels are valid only inside tracking_windows() (a partial
+  /// decode): when tracking cannot measure it from them, nothing else is read and the result is
+  /// ok = false with full_frame_needed set; tracking is reset, so the caller decodes the whole
+  /// frame and calls detect() on it, with the same result detect() alone would have given.
+  const DetectionResult& detect_windows(const YCbCrView& frame);
 
   /// Forget the tracking state: the next frame is searched whole.
   void reset_tracking();
