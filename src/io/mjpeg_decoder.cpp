@@ -5,6 +5,8 @@
 #include <cstring>
 #include <string>
 
+#include "mjpeg_windows.hpp"
+
 namespace cdpr::io {
 
 MjpegDecoder::MjpegDecoder() : handle_(tjInitDecompress()) {}

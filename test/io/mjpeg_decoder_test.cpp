@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <cmath>
 #include <random>
 
@@ -86,6 +87,65 @@ TEST(MjpegDecoder, FrameLargerThanThePoolIsAnError) {
   auto r = dec.decode(jpeg, small);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("does not fit"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cdpr::io
+
+namespace cdpr::io {
+namespace {
+
+// decode_windows fills the MCUs under the windows with exactly decode()'s samples (both use
+// libjpeg-turbo's integer IDCT; chroma replicated, not interpolated) and leaves the rest alone.
+TEST(MjpegDecoderWindows, SamplesUnderTheWindowsEqualTheWholeDecode) {
+  const test::Bgr img = test::synthetic_scene(613, 459, 3);
+  for (int subsamp : {TJSAMP_420, TJSAMP_422, TJSAMP_440, TJSAMP_444}) {
+    const std::vector<std::uint8_t> jpeg = test::encode_jpeg(img, subsamp);
+    MjpegDecoder dec;
+    FrameBuffer full(613, 459), part(613, 459);
+    ASSERT_TRUE(dec.decode(jpeg, full));
+    for (int k = 0; k < 2; ++k) {  // twice: the decoder is reused
+      std::memset(part.y_data(), 7, static_cast<std::size_t>(part.y_stride()) * static_cast<std::size_t>(part.rows()));
+      std::memset(part.cb_data(), 7, static_cast<std::size_t>(part.chroma_stride()) * static_cast<std::size_t>(part.rows()));
+      std::memset(part.cr_data(), 7, static_cast<std::size_t>(part.chroma_stride()) * static_cast<std::size_t>(part.rows()));
+      const PixelRect windows[] = {{20, 10, 90, 70}, {500, 15, 613, 80}, {250, 300, 330, 459}};
+      auto r = dec.decode_windows(jpeg, windows, part);
+      ASSERT_TRUE(r) << r.error().message;
+      const YCbCrView f = full.view(), p = part.view();
+      ASSERT_EQ(p.y.width, 613);
+      ASSERT_EQ(p.cb.width, f.cb.width);
+      ASSERT_EQ(p.cb.height, f.cb.height);
+      const int sx = f.cb.width == f.y.width ? 1 : 2, sy = f.cb.height == f.y.height ? 1 : 2;
+      for (const PixelRect& w : windows) {
+        for (int y = w.y0; y < w.y1; ++y) {
+          for (int x = w.x0; x < w.x1; ++x) {
+            ASSERT_EQ(p.y.row(y)[x], f.y.row(y)[x]) << subsamp << " at " << x << "," << y;
+            ASSERT_EQ(p.cb.row(y / sy)[x / sx], f.cb.row(y / sy)[x / sx]) << subsamp << " at " << x << "," << y;
+            ASSERT_EQ(p.cr.row(y / sy)[x / sx], f.cr.row(y / sy)[x / sx]) << subsamp << " at " << x << "," << y;
+          }
+        }
+      }
+      // Below the lowest window nothing was decoded: the rows keep what they held.
+      EXPECT_EQ(p.y.row(200)[5], 7);
+    }
+  }
+}
+
+TEST(MjpegDecoderWindows, CorruptAndTruncatedDataAreErrors) {
+  const test::Bgr img = test::synthetic_scene(320, 240, 2);
+  const std::vector<std::uint8_t> jpeg = test::encode_jpeg(img, TJSAMP_420);
+  MjpegDecoder dec;
+  FrameBuffer out(320, 240);
+  const PixelRect windows[] = {{0, 0, 320, 240}};
+  for (std::size_t n : {std::size_t{2}, std::size_t{100}, jpeg.size() / 2}) {
+    EXPECT_FALSE(dec.decode_windows(std::span(jpeg.data(), n), windows, out)) << n;
+  }
+  std::vector<std::uint8_t> bad = jpeg;
+  for (std::size_t i = bad.size() / 3; i < bad.size() / 3 + 64; ++i) bad[i] = 0xFF;
+  EXPECT_FALSE(dec.decode_windows(bad, windows, out));
+  EXPECT_TRUE(dec.decode_windows(jpeg, windows, out));  // a good frame after bad ones
+  FrameBuffer small(100, 100);
+  EXPECT_FALSE(dec.decode_windows(jpeg, windows, small));
 }
 
 }  // namespace

@@ -48,6 +48,13 @@ class FrameBuffer {
   std::int64_t capture_ns = 0;
   /// Source's frame counter (driver sequence for V4L2; gaps mean the driver dropped frames).
   std::uint64_t sequence = 0;
+  /// CLOCK_MONOTONIC time the source had the frame ready (the simulator: rendered and encoded;
+  /// 0 = the source does not say). capture_ns -> ready_ns is the source's own time.
+  std::int64_t ready_ns = 0;
+  /// The frame's JPEG bytes when the source hands it over undecoded (the vision stage decodes
+  /// it, only the tracking windows when it can); empty when the planes hold the frame. A source
+  /// reserves its capacity once, so filling it does not allocate per frame.
+  std::vector<std::uint8_t> jpeg;
 
  private:
   int max_width_px_, max_height_px_;

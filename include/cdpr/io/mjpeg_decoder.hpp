@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 
 #include "cdpr/core/result.hpp"
@@ -17,6 +18,10 @@
 #include "cdpr/io/jpeg_planes.hpp"
 
 namespace cdpr::io {
+
+namespace detail {
+struct JpegWindowState;  // libjpeg's decompressor for decode_windows (src/io/mjpeg_windows.hpp)
+}
 
 class MjpegDecoder {
  public:
@@ -31,6 +36,14 @@ class MjpegDecoder {
   Result<JpegPlaneLayout> read_header(std::span<const std::uint8_t> jpeg);
   /// Decodes one JPEG image into `out` (size set from the JPEG header).
   Result<void> decode(std::span<const std::uint8_t> jpeg, FrameBuffer& out);
+  /// Decodes only the MCU rows and columns that cover `windows` (image px) into `out`, its size
+  /// set from the header; the rest of the planes keeps what it held. libjpeg's scanline API:
+  /// jpeg_crop_scanline to the windows' columns, jpeg_skip_scanlines over the rows between them
+  /// (entropy decoding only), stopped after the lowest; YCbCr output with chroma replicated, not
+  /// interpolated, so every sample equals decode()'s. Windows that share rows are decoded in one
+  /// pass when that is cheaper than one pass each. Colour 4:2:0, 4:2:2, 4:4:0 and 4:4:4 only (else
+  /// an error: decode() the whole frame); no windows decodes nothing.
+  Result<void> decode_windows(std::span<const std::uint8_t> jpeg, std::span<const PixelRect> windows, FrameBuffer& out);
   /// Decodes into caller-owned planes laid out as `layout` (from read_header on the same bytes)
   /// says: each plane holds its padded rows at the given stride. Grayscale fills no chroma.
   Result<void> decode_into(std::span<const std::uint8_t> jpeg, const JpegPlaneLayout& layout, const PlaneTargets& out);
@@ -40,6 +53,7 @@ class MjpegDecoder {
   Result<void> decode_once(std::span<const std::uint8_t> jpeg, FrameBuffer& out);
   void reset_handle();
   void* handle_;  // tjhandle; turbojpeg.h stays out of this header
+  std::unique_ptr<detail::JpegWindowState> windows_;
 };
 
 }  // namespace cdpr::io
