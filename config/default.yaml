@@ -194,6 +194,7 @@ capture:
     factor: 2                    # delay growth per failed attempt, [1, 100]
     max_s: 10                    # largest delay, s
   frame_timeout_s: 2             # a camera silent this long counts as failed, s
+  decode_windows: true           # MJPEG in tracking: decode only the MCUs under the landmarks' windows (whole frame when one is lost)
   controls: {}                   # source v4l2: camera controls set at every open, read back (name: value), e.g.
                                  # {focus_automatic_continuous: 0, focus_absolute: 30, auto_exposure: 1,
                                  #  exposure_time_absolute: 250, white_balance_automatic: 0}; names as v4l2-ctl -l

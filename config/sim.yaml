@@ -188,6 +188,7 @@ capture:
     factor: 2                    # delay growth per failed attempt, [1, 100]
     max_s: 10                    # largest delay, s
   frame_timeout_s: 2             # a camera silent this long counts as failed, s
+  decode_windows: true           # MJPEG in tracking: decode only the MCUs under the landmarks' windows (whole frame when one is lost)
 
 # Optional calibration result (cdpr calibrate geometry --out); its robot/drives values override
 # the ones above. Relative to this file; "" = none.

@@ -59,6 +59,7 @@ void parse_capture_section(YamlMap& m, CaptureConfig& out, const std::string& co
     }
   }
   m.read("frame_timeout_s", out.frame_timeout_s, Range{0.01, 3600});
+  m.read("decode_windows", out.decode_windows);
   if (auto controls = m.map("controls")) parse_controls(*controls, out.controls);
   m.finish();
   if (out.source == "files" && out.files_path.empty()) {

@@ -36,6 +36,7 @@ CaptureStage::Step CaptureStage::step(double grab_timeout_s) {
     p_.capture_stats.record(static_cast<double>(t1 - t0) * 1e-9);
     p_.frames_captured.fetch_add(1, std::memory_order_relaxed);
     last_frame_ns_ = t1;
+    p_.handed_ns[*handle] = t1;
     if (const auto dropped = p_.frames.push_drop_oldest(*handle)) p_.pool->release(*dropped);
     p_.frames_ready.fetch_add(1, std::memory_order_release);
     p_.frames_ready.notify_one();

@@ -32,16 +32,51 @@ void fill_landmarks(LandmarksSample& s, const vision::DetectionResult& r, const 
 
 }  // namespace
 
+const vision::DetectionResult* VisionStage::decode_and_detect(io::FrameBuffer& buf, FrameTimes& t) {
+  const int n = decode_windows_ ? detector_.tracking_windows(windows_) : 0;
+  if (n > 0 && decoder_.decode_windows(buf.jpeg, std::span(windows_.data(), static_cast<std::size_t>(n)), buf)) {
+    t.decoded_ns = io::monotonic_now_ns();
+    const vision::DetectionResult& r = detector_.detect_windows(buf.view());
+    if (!r.full_frame_needed) {
+      t.partial = true;
+      p_.frames_partial.fetch_add(1, std::memory_order_relaxed);
+      return &r;
+    }
+  }
+  // Tracking off or lost, or a partial decode that failed: the whole frame (which says why).
+  if (!decoder_.decode(buf.jpeg, buf)) {
+    p_.frames_corrupt.fetch_add(1, std::memory_order_relaxed);
+    return nullptr;
+  }
+  t.decoded_ns = io::monotonic_now_ns();
+  return &detector_.detect(buf.view());
+}
+
 bool VisionStage::step() {
   const std::optional<std::uint32_t> handle = p_.frames.try_pop();
   if (!handle) return false;
-  const io::FrameBuffer& buf = p_.pool->buffer(*handle);
+  io::FrameBuffer& buf = p_.pool->buffer(*handle);
   const std::int64_t t0 = io::monotonic_now_ns();
-  const vision::DetectionResult& r = detector_.detect(buf.view());
-  const double vision_s = static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9;
+  FrameTimes times;
+  times.capture_ns = buf.capture_ns;
+  times.ready_ns = buf.ready_ns;
+  times.handed_ns = p_.handed_ns[*handle];
+  times.decoded_ns = t0;
+  const vision::DetectionResult* found = buf.jpeg.empty() ? &detector_.detect(buf.view()) : decode_and_detect(buf, times);
+  if (found == nullptr) {
+    p_.pool->release(*handle);
+    return true;
+  }
+  const vision::DetectionResult& r = *found;
+  times.detected_ns = io::monotonic_now_ns();
+  const double vision_s = static_cast<double>(times.detected_ns - t0) * 1e-9;
   p_.vision_stats.record(vision_s);
   p_.frames_processed.fetch_add(1, std::memory_order_relaxed);
 
+  // The frame's times go out before its measurement: the state message that carries the
+  // measurement reaches the telemetry thread after them.
+  times.generation = generation_ + 1;
+  (void)p_.frame_times.try_push(times);
   control::EffectorMeasurement& m = p_.measurement.write_slot();
   m.generation = ++generation_;
   m.frame_time_s = static_cast<double>(buf.capture_ns) * 1e-9;
@@ -63,7 +98,7 @@ bool VisionStage::step() {
 // vision thread
 void Daemon::Impl::run_vision() {
   name_this_thread("cdpr-vision");
-  VisionStage stage(*detector, *pipe);
+  VisionStage stage(*detector, *pipe, cfg.capture.decode_windows);
   while (!stop_pipeline.load(std::memory_order_relaxed)) {
     // Read the counter before looking: a frame pushed after the look changes it, so wait()
     // returns at once instead of missing the wake-up.

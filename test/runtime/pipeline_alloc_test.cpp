@@ -94,14 +94,20 @@ class InstantLink final : public control::MotionLink {
   control::LinkSnapshot snap_;
 };
 
-// The simulated camera's MJPEG frames, decoded as a webcam's are (io::MjpegDecoder), stamped
-// with the test's clock.
+// The simulated camera's MJPEG frames, stamped with the test's clock and handed over as JPEG
+// bytes, as the daemon's simulated camera does: the vision stage decodes them (only the tracking
+// windows, once tracking). With decode_here, decoded by the source as a webcam's are.
 class ReplaySource final : public io::FrameSource {
  public:
-  ReplaySource(std::vector<std::vector<std::uint8_t>> jpegs, const std::int64_t* now_ns)
-      : jpegs_(std::move(jpegs)), now_ns_(now_ns) {}
+  ReplaySource(std::vector<std::vector<std::uint8_t>> jpegs, const std::int64_t* now_ns, bool decode_here)
+      : jpegs_(std::move(jpegs)), now_ns_(now_ns), decode_here_(decode_here) {}
   Result<io::GrabStatus> grab(io::FrameBuffer& into, double) override {
-    if (auto r = decoder_.decode(jpegs_[next_ % jpegs_.size()], into); !r) return fail(r.error().message);
+    const std::vector<std::uint8_t>& j = jpegs_[next_ % jpegs_.size()];
+    if (!decode_here_) {
+      into.jpeg.assign(j.begin(), j.end());  // the buffer keeps its capacity: no allocation once warmed
+    } else if (auto r = decoder_.decode(j, into); !r) {
+      return fail(r.error().message);
+    }
     into.capture_ns = *now_ns_;
     into.sequence = next_++;
     return io::GrabStatus::frame;
@@ -111,11 +117,12 @@ class ReplaySource final : public io::FrameSource {
  private:
   std::vector<std::vector<std::uint8_t>> jpegs_;
   const std::int64_t* now_ns_;
+  bool decode_here_;
   io::MjpegDecoder decoder_;
   std::uint64_t next_ = 0;
 };
 
-TEST(PipelineAllocation, TheLockCounterSeesAMutex) {
+TEST(PipelineLocks, TheLockCounterSeesAMutex) {
   std::mutex m;
   long locks = 0;
   {
@@ -127,7 +134,7 @@ TEST(PipelineAllocation, TheLockCounterSeesAMutex) {
   EXPECT_EQ(locks, 1);
 }
 
-TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
+void frame_to_motion_does_not_allocate_or_lock(bool decode_in_source) {
   const Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
   ASSERT_TRUE(cam) << cam.error().message;
@@ -139,7 +146,7 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
   ASSERT_TRUE(pool);
   Pipeline pipe(std::move(*pool), 1.0 / cfg.control.loop_rate_hz);
   std::int64_t now_ns = 1'000'000'000;
-  ReplaySource source(std::move(jpegs), &now_ns);
+  ReplaySource source(std::move(jpegs), &now_ns, decode_in_source);
   auto det = vision::LandmarkDetector::create(cfg.vision);
   ASSERT_TRUE(det);
   LinkChannel channel;
@@ -182,6 +189,20 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
   EXPECT_TRUE(control.controller().status().measured_valid);
   EXPECT_EQ(allocations, 0);
   EXPECT_EQ(locks, 0);
+  // JPEG handed over: the vision stage decoded the tracked frames in part.
+  if (decode_in_source) {
+    EXPECT_EQ(pipe.frames_partial.load(), 0u);
+  } else {
+    EXPECT_GT(pipe.frames_partial.load(), 25u);
+  }
+}
+
+TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunningJpegDecodedInTheVisionStage) {
+  frame_to_motion_does_not_allocate_or_lock(false);
+}
+
+TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunningFramesDecodedInTheSource) {
+  frame_to_motion_does_not_allocate_or_lock(true);
 }
 
 }  // namespace

@@ -39,6 +39,9 @@ struct CaptureConfig {
   double reopen_max_s = 10.0;
   /// A camera silent this long is treated as failed and reopened, s.
   double frame_timeout_s = 2.0;
+  /// MJPEG frames in tracking: decode only the MCUs under the landmarks' search windows (the
+  /// whole frame when a landmark is lost); false decodes every frame whole.
+  bool decode_windows = true;
   /// v4l2 source: controls set at every open (focus, exposure, white balance), in the order of
   /// camera_control_names(); empty = the camera's own settings.
   std::vector<CameraControl> controls;

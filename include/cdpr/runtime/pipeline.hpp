@@ -7,6 +7,7 @@
 // Threads: each member names its one writer and its one reader.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "cdpr/control/controller.hpp"
 #include "cdpr/io/frame_pool.hpp"
 #include "cdpr/io/frame_source.hpp"
+#include "cdpr/runtime/latency.hpp"
 #include "cdpr/runtime/spsc_queue.hpp"
 #include "cdpr/runtime/spsc_ring.hpp"
 #include "cdpr/runtime/telemetry_samples.hpp"
@@ -37,11 +39,16 @@ struct Pipeline {
   SpscQueue<AckSample> acks{128};                 ///< control -> telemetry
   SpscQueue<CalibrationSample> calibrations{8};   ///< control -> telemetry
   SpscQueue<control::ControllerCommand> commands{64};      ///< telemetry -> control
+  /// Per frame handle: when the capture thread pushed it (written before the push, read after
+  /// the pop: the ring orders them).
+  std::array<std::int64_t, io::FramePool::kMaxBuffers> handed_ns{};
+  SpscQueue<FrameTimes> frame_times{64};          ///< vision -> telemetry (latency breakdown)
 
   // Counters for the health message (relaxed: statistics, not synchronisation).
   std::atomic<std::uint64_t> frames_captured{0};
   std::atomic<std::uint64_t> frames_corrupt{0};
   std::atomic<std::uint64_t> frames_processed{0};
+  std::atomic<std::uint64_t> frames_partial{0};   ///< decoded only under the tracking windows
   std::atomic<std::uint64_t> landmarks_dropped{0};
   std::atomic<std::uint64_t> states_dropped{0};
   std::atomic<std::uint64_t> heartbeat{0};  ///< control ticks (the watchdog is fed while it moves)
