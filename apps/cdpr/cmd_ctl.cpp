@@ -98,6 +98,20 @@ nlohmann::json state_json(const cdpr::state_t& s, double age_s) {
           {"loop_time_s", s.loop_time_s}};
 }
 
+// The latency breakdown: per stage from the capture time, the daemon's own part, the source's.
+nlohmann::json latency_json(const cdpr::health_t& h) {
+  static constexpr const char* kStages[5] = {"handed_over", "decoded", "detected", "control_tick", "state_published"};
+  const auto figures = [](double p50, double p99, double max) {
+    return nlohmann::json{{"p50_ms", p50}, {"p99_ms", p99}, {"max_ms", max}};
+  };
+  nlohmann::json from_capture = nlohmann::json::object();
+  for (int i = 0; i < 5; ++i) from_capture[kStages[i]] = figures(h.latency_p50_ms[i], h.latency_p99_ms[i], h.latency_max_ms[i]);
+  return {{"frames", h.latency_frames},
+          {"from_capture", from_capture},
+          {"daemon", figures(h.daemon_latency_p50_ms, h.daemon_latency_p99_ms, h.daemon_latency_max_ms)},
+          {"source", figures(h.source_p50_ms, h.source_p99_ms, h.source_max_ms)}};
+}
+
 nlohmann::json health_json(const cdpr::health_t& h, double age_s) {
   nlohmann::json threads = nlohmann::json::array();
   for (const auto& t : h.threads) {
@@ -117,7 +131,10 @@ nlohmann::json health_json(const cdpr::health_t& h, double age_s) {
           {"camera_status", h.camera_status},
           {"link_status", h.link_status},
           {"camera_reopens", h.camera_reopens},
-          {"link_reconnects", h.link_reconnects}};
+          {"link_reconnects", h.link_reconnects},
+          {"frames_lost", h.frames_lost},
+          {"frames_partial", h.frames_partial},
+          {"latency", latency_json(h)}};
 }
 
 void run_status(const CtlArgs& a, Context& ctx) {

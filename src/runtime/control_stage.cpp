@@ -129,6 +129,8 @@ void ControlStage::push_state(const control::ControllerStatus& st, std::int64_t 
   }
   s.reported_valid = link_snap.position_valid;
   s.loop_time_s = static_cast<double>(io::monotonic_now_ns() - t0_ns) * 1e-9;
+  s.frame_generation = used_generation_;
+  s.frame_used_ns = used_ns_;
   if (st.measurement_generation != latency_generation_ && st.measured_valid) {
     // The frame this state used for the first time: its age now is the frame-to-state latency.
     latency_generation_ = st.measurement_generation;
@@ -142,6 +144,10 @@ void ControlStage::step(std::int64_t now_ns) {
   take_commands(now_s);
   input_.now_s = now_s;
   input_.latest = *p_.measurement.read().value;
+  if (input_.latest.generation != used_generation_) {
+    used_generation_ = input_.latest.generation;
+    used_ns_ = io::monotonic_now_ns();
+  }
   const control::ControllerStatus& st = tick_controller(ctl_, worker_, input_);
   p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
   report_finished(st);

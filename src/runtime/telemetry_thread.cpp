@@ -151,6 +151,21 @@ void add_thread(cdpr::health_t& h, const char* name, ThreadStats& stats) {
   h.threads.push_back(std::move(t));
 }
 
+void fill_latency(cdpr::health_t& h, const LatencyBreakdown::Period& p) {
+  h.latency_frames = static_cast<std::int32_t>(p.frames);
+  for (std::size_t i = 0; i < LatencyBreakdown::kStages; ++i) {
+    h.latency_p50_ms[i] = p.stages[i].p50_ms;
+    h.latency_p99_ms[i] = p.stages[i].p99_ms;
+    h.latency_max_ms[i] = p.stages[i].max_ms;
+  }
+  h.daemon_latency_p50_ms = p.daemon.p50_ms;
+  h.daemon_latency_p99_ms = p.daemon.p99_ms;
+  h.daemon_latency_max_ms = p.daemon.max_ms;
+  h.source_p50_ms = p.source.p50_ms;
+  h.source_p99_ms = p.source.p99_ms;
+  h.source_max_ms = p.source.max_ms;
+}
+
 /// The lcm thread's work: commands in, telemetry out, health once a second. The only place the
 /// camera status becomes text.
 class Telemetry {
@@ -225,10 +240,15 @@ class Telemetry {
       if (RecentCommands::Entry* e = recent_.find(ack_.id)) e->acks.push_back(ack_);
       publish_ack(ack_);
     }
+    while (p_.frame_times.try_pop(times_)) latency_.add_frame(times_);  // before the states that use them
     while (p_.states.try_pop(state_)) {
       fill(state_msg_, state_, to_string(state_.mode));
       state_msg_.instance_id = d_.instance_id;
       (void)publish_message(*d_.bus, io::kStateChannel, state_msg_, scratch_);
+      if (state_.frame_generation != published_generation_) {
+        published_generation_ = state_.frame_generation;
+        latency_.state_published(state_.frame_generation, state_.frame_used_ns, io::monotonic_now_ns());
+      }
     }
     while (p_.landmarks.try_pop(lm_)) {
       fill(landmarks_msg_, lm_);
@@ -277,6 +297,8 @@ class Telemetry {
     h.camera_reopens = static_cast<std::int64_t>(camera_.reopens);
     h.frames_lost = static_cast<std::int64_t>(camera_.frames_lost);
     h.link_reconnects = 0;
+    fill_latency(h, latency_.take());
+    h.frames_partial = static_cast<std::int64_t>(p_.frames_partial.load());
     (void)publish_message(*d_.bus, io::kHealthChannel, h, scratch_);
   }
 
@@ -293,6 +315,9 @@ class Telemetry {
   std::uint64_t camera_generation_ = 0;
   io::SourceStatus camera_;
   StateSample state_;
+  FrameTimes times_;
+  LatencyBreakdown latency_;
+  std::uint64_t published_generation_ = 0;
   LandmarksSample lm_;
   AckSample ack_;
   CalibrationSample cal_;

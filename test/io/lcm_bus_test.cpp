@@ -191,7 +191,8 @@ TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
   h.threads[0].name = "control";
   h.camera_status = "ok";
   h.link_status = "ok";
-  expect_count_checked(h, (4 + 8 + 40) + (4 + 3) + (4 + 3) + 16, "health_t");
+  // ... camera_reopens, link_reconnects; latency_frames, 15 stage figures, 6 more, frames_partial
+  expect_count_checked(h, (4 + 8 + 40) + (4 + 3) + (4 + 3) + 16 + 4 + 15 * 8 + 6 * 8 + 8, "health_t");
 
   cdpr::calibration_t c{};
   c.source = "calibrated";

@@ -45,6 +45,8 @@ class ControlStage {
   std::uint64_t state_every_ = 1;
   std::uint64_t ticks_ = 0;
   std::uint64_t latency_generation_ = 0;
+  std::uint64_t used_generation_ = 0;  // the newest measurement a tick read, and when
+  std::int64_t used_ns_ = 0;
   std::int64_t reported_finished_ = 0;
   std::uint64_t calibration_generation_ = 0;
   control::CommandKind active_kind_ = control::CommandKind::stop;

@@ -42,6 +42,10 @@ struct StateSample {
   std::array<std::int64_t, kCables> reported_steps{};
   bool reported_valid = false;
   double loop_time_s = 0;
+  /// The newest measurement a control tick has used, and when that tick first read it
+  /// (CLOCK_MONOTONIC ns): the latency breakdown's control stage.
+  std::uint64_t frame_generation = 0;
+  std::int64_t frame_used_ns = 0;
 };
 
 /// Vision thread -> lcm thread, once per processed frame.
