@@ -2,12 +2,15 @@
 // state message that uses it (the compute floor of the frame-to-state latency; the running
 // daemon adds the camera's exposure-to-delivery time and queueing, reported in CDPR_HEALTH):
 //   decode (MJPEG -> pooled YCbCr planes), detect (tracking), control tick (Controller over the
-//   link proxy), state message (LCM encode).
+//   link proxy), state message (LCM encode); and the vision thread's decode + detect of a tracked
+//   frame with the whole frame decoded and with only the tracking windows decoded.
 // Baseline in the same binary: the starting prototype's per-frame path, cv::imdecode to BGR
 // and the starting method (vision/scale_method.hpp).
 // Frames: the simulated camera (sim/sim_camera.hpp) on config/sim.yaml at several poses.
 #include <benchmark/benchmark.h>
 
+#include <array>
+#include <span>
 #include <vector>
 
 #include <cdpr/state_t.hpp>
@@ -76,6 +79,50 @@ void BM_Stage_Detect_Tracking(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Stage_Detect_Tracking)->Unit(benchmark::kMillisecond);
+
+// What the vision thread does per tracked frame, decode + detect, two ways in the same run:
+// the whole frame decoded (turbojpeg), and only the MCUs under the tracking windows
+// (capture.decode_windows, the daemon's default). The windows come from the detector's state
+// after the previous frame, as in the vision stage.
+void BM_Vision_DecodeDetect_Tracking_WholeFrame(benchmark::State& state) {
+  const Frames& f = frames();
+  io::MjpegDecoder dec;
+  io::FrameBuffer buf(1920, 1080);
+  auto det = vision::LandmarkDetector::create(f.cfg.vision);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    if (!dec.decode(f.jpegs[i++ % f.jpegs.size()], buf)) state.SkipWithError("decode");
+    if (!det->detect(buf.view()).ok) state.SkipWithError("detect");
+  }
+}
+BENCHMARK(BM_Vision_DecodeDetect_Tracking_WholeFrame)->Unit(benchmark::kMillisecond);
+
+void BM_Vision_DecodeDetect_Tracking_Windows(benchmark::State& state) {
+  const Frames& f = frames();
+  io::MjpegDecoder dec;
+  io::FrameBuffer buf(1920, 1080);
+  auto det = vision::LandmarkDetector::create(f.cfg.vision);
+  std::array<PixelRect, 32> windows{};
+  std::size_t i = 0;
+  long partial = 0, frames_done = 0;
+  for (auto _ : state) {
+    const auto& jpeg = f.jpegs[i++ % f.jpegs.size()];
+    const int n = det->tracking_windows(windows);
+    const vision::DetectionResult* r = nullptr;
+    if (n > 0 && dec.decode_windows(jpeg, std::span(windows.data(), static_cast<std::size_t>(n)), buf)) {
+      r = &det->detect_windows(buf.view());
+      if (!r->full_frame_needed) ++partial;
+    }
+    if (r == nullptr || r->full_frame_needed) {
+      (void)dec.decode(jpeg, buf);
+      r = &det->detect(buf.view());
+    }
+    if (!r->ok) state.SkipWithError("detect");
+    ++frames_done;
+  }
+  state.counters["partial_share"] = frames_done > 0 ? static_cast<double>(partial) / static_cast<double>(frames_done) : 0;
+}
+BENCHMARK(BM_Vision_DecodeDetect_Tracking_Windows)->Unit(benchmark::kMillisecond);
 
 // The controller at rest behind the link proxy (no link thread: its reports stay the initial
 // ones), fed a new measurement every tick.

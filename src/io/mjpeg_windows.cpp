@@ -2,10 +2,12 @@
 //
 // Cost (measured on a 1080p frame of the simulator, libjpeg-turbo 2.1): the entropy decoding of
 // the rows up to the lowest window cannot be skipped (baseline JPEG has no index into its
-// stream); jpeg_skip_scanlines does only that for the rows between windows. The IDCT and output
-// of the decoded rows costs about 1.8 times the entropy decoding per pixel. One crop per pass:
-// windows side by side (the two upper pulleys) either share a pass over the columns between
-// them or get a pass each, re-reading the entropy of the rows above; plan() picks the cheaper.
+// stream); jpeg_skip_scanlines does only that for the rows between windows (about 1 ms for the
+// upper two thirds of the frame, of 3 ms for the whole decode). The IDCT, upsampling and the
+// copy into planes of the decoded pixels cost about 3.5 times the entropy decoding per pixel.
+// One crop per pass: windows side by side (the two upper pulleys) either share a pass over the
+// columns between them or get a pass each, re-reading the entropy of the rows above; plan()
+// picks the cheaper (on the simulator's frames: one pass each).
 #include <algorithm>
 #include <array>
 #include <cstring>
@@ -62,7 +64,7 @@ struct Header {
 
 // Relative cost, in entropy-decoded pixels: a pass re-reads its header and tables, decodes the
 // entropy of every row above its lowest band, and IDCTs and outputs its bands' columns.
-constexpr double kDecodePerPixel = 1.8, kPassSetup = 40000;
+constexpr double kDecodePerPixel = 3.5, kPassSetup = 40000;
 double cost(const Pass& p, int width) {
   return kPassSetup + static_cast<double>(width) * p.bottom() + kDecodePerPixel * (p.x1 - p.x0) * p.rows();
 }
