@@ -144,14 +144,17 @@ void ControlStage::step(std::int64_t now_ns) {
   take_commands(now_s);
   input_.now_s = now_s;
   input_.latest = *p_.measurement.read().value;
-  if (input_.latest.generation != used_generation_) {
+  const bool new_frame = input_.latest.generation != used_generation_;
+  if (new_frame) {
     used_generation_ = input_.latest.generation;
     used_ns_ = io::monotonic_now_ns();
   }
   const control::ControllerStatus& st = tick_controller(ctl_, worker_, input_);
   p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
   report_finished(st);
-  if (ticks_++ % state_every_ == 0) push_state(st, now_ns);
+  // At the state rate, and at once on the tick that first used a new frame: a client sees a
+  // measurement's effect without waiting up to a state period for it.
+  if (ticks_++ % state_every_ == 0 || new_frame) push_state(st, now_ns);
 }
 
 bool ControlStage::shutdown_step(std::int64_t now_ns) {

@@ -180,7 +180,7 @@ class Telemetry {
   }
 
   void loop_once() {
-    (void)d_.bus->handle(0.002);
+    (void)d_.bus->handle(0.001);  // a state message waits for this at most: part of the latency
     const std::int64_t t0 = io::monotonic_now_ns();
     drain_queues();
     update_camera_text();
