@@ -130,6 +130,8 @@ void ControlStage::push_state(const control::ControllerStatus& st, std::int64_t 
   }
   s.reported_valid = link_snap.position_valid;
   s.loop_time_s = static_cast<double>(io::monotonic_now_ns() - t0_ns) * 1e-9;
+  s.frame_generation = used_generation_;
+  s.frame_used_ns = used_ns_;
   if (st.measurement_generation != latency_generation_ && st.measured_valid) {
     // The frame this state used for the first time: its age now is the frame-to-state latency.
     latency_generation_ = st.measurement_generation;
@@ -143,10 +145,17 @@ void ControlStage::step(std::int64_t now_ns) {
   take_commands(now_s);
   input_.now_s = now_s;
   input_.latest = *p_.measurement.read().value;
+  const bool new_frame = input_.latest.generation != used_generation_;
+  if (new_frame) {
+    used_generation_ = input_.latest.generation;
+    used_ns_ = io::monotonic_now_ns();
+  }
   const control::ControllerStatus& st = tick_controller(ctl_, worker_, input_);
   p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
   report_finished(st);
-  if (ticks_++ % state_every_ == 0) push_state(st, now_ns);
+  // At the state rate, and at once on the tick that first used a new frame: a client sees a
+  // measurement's effect without waiting up to a state period for it.
+  if (ticks_++ % state_every_ == 0 || new_frame) push_state(st, now_ns);
 }
 
 bool ControlStage::shutdown_step(std::int64_t now_ns) {
