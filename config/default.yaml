@@ -176,6 +176,9 @@ lcm:
   # LCM provider URL. ttl=0 keeps the multicast traffic on this host. Overridden by a program's
   # --lcm-url option, then by the LCM_DEFAULT_URL environment variable. Providers: udpm, memq, file, tcpq.
   url: "udpm://239.255.76.67:7667?ttl=0"
+  # CDPR_IMAGE: a downscaled JPEG (at most 640 px wide) of the latest measured frame for
+  # `cdpr view`, per second, [0, 30]; 0 = off. Encoded on a low-priority thread, off the frame path.
+  image_rate_hz: 5
 
 capture:
   source: sim                    # where frames come from: sim (needs board.port: sim) | v4l2 | files

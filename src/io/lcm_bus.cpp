@@ -241,6 +241,9 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
   } else if (type_name == "health_t") {
     w.skip(10 * 8);  // utime, instance_id ... frames_lost ... latency_max_s
     w.count(kThreadHealthMin);
+  } else if (type_name == "image_t") {
+    w.skip(4 * 8 + 5 * 4);  // utime, instance_id, frame_utime, frame_sequence, sizes, step
+    w.count(1);             // jpeg
   } else if (type_name == "calibration_t") {
     w.skip(8);   // utime
     w.string();  // source

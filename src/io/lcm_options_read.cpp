@@ -16,6 +16,7 @@ void parse_lcm_section(YamlMap& m, LcmConfig& out) {
       m.fail("url", "unknown LCM provider '" + provider + "' (expected udpm, memq, file or tcpq)");
     }
   }
+  m.read("image_rate_hz", out.image_rate_hz, Range{0, 30});
   m.finish();
 }
 

@@ -83,7 +83,7 @@ Daemon::Impl::~Impl() = default;
 void name_this_thread(const char* name) { pthread_setname_np(pthread_self(), name); }
 
 void Daemon::Impl::join_all() {
-  for (std::thread* t : {&control_thread, &capture_thread, &vision_thread, &link_thread, &lcm_thread}) {
+  for (std::thread* t : {&control_thread, &capture_thread, &vision_thread, &link_thread, &lcm_thread, &image_thread}) {
     if (t->joinable()) t->join();
   }
 }
@@ -154,6 +154,10 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
                                     std::max(cfg.capture.height_px, 1080));
   if (!pool) return fail("frame pool: " + pool.error().message);
   d->pipe = std::make_unique<Pipeline>(std::move(*pool), 1.0 / cfg.control.loop_rate_hz);
+  if (cfg.lcm.image_rate_hz > 0) {
+    d->image_tap = std::make_unique<ImageTap>(cfg.lcm.image_rate_hz, d->pipe->pool->buffer(0).max_width_px(),
+                                              d->pipe->pool->buffer(0).max_height_px());
+  }
   return std::unique_ptr<Daemon>(new Daemon(std::move(d)));
 }
 
@@ -166,6 +170,7 @@ Result<void> Daemon::start() {
   d.control_thread = std::thread([&d] { d.run_control(); });
   d.vision_thread = std::thread([&d] { d.run_vision(); });
   d.capture_thread = std::thread([&d] { d.run_capture(); });
+  if (d.image_tap) d.image_thread = std::thread([&d] { d.run_image(); });
   return {};
 }
 

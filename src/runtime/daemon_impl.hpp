@@ -17,6 +17,7 @@
 #include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/runtime/daemon.hpp"
+#include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
 #include "cdpr/runtime/pipeline.hpp"
 #include "cdpr/runtime/thread_stats.hpp"
@@ -79,6 +80,7 @@ struct Daemon::Impl {
   std::unique_ptr<Pipeline> pipe;
   LinkChannel link_channel{};
   std::optional<vision::LandmarkDetector> detector;
+  std::unique_ptr<ImageTap> image_tap;  ///< vision -> image thread; null when lcm.image_rate_hz is 0
 
   // Off the frame path.
   SharedText camera_text{};  ///< the camera status as text (telemetry thread)
@@ -91,7 +93,7 @@ struct Daemon::Impl {
   std::atomic<bool> stop_control{false};   // control ends (after motion stopped)
   std::atomic<bool> shutdown_requested{false};
   std::atomic<bool> control_done{false};
-  std::thread capture_thread, vision_thread, control_thread, link_thread, lcm_thread;
+  std::thread capture_thread, vision_thread, control_thread, link_thread, lcm_thread, image_thread;
   std::int64_t start_ns = 0;
 
   void run_capture();    // capture thread (capture_stage.cpp)
@@ -99,6 +101,7 @@ struct Daemon::Impl {
   void run_control();    // control thread (control_thread.cpp)
   void run_link();       // link thread (link_thread.cpp)
   void run_telemetry();  // lcm thread (telemetry_thread.cpp)
+  void run_image();      // image thread (image_thread.cpp)
   void join_all();
 };
 

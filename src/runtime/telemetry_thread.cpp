@@ -3,6 +3,7 @@
 // status made text. Channel names: io/lcm_channels.hpp.
 #include <array>
 #include <cstdio>
+#include <optional>
 
 #include <cdpr/calibration_t.hpp>
 #include <cdpr/command_ack_t.hpp>
@@ -235,7 +236,9 @@ class Telemetry {
       (void)publish_message(*d_.bus, io::kLandmarksChannel, landmarks_msg_, scratch_);
     }
     while (p_.calibrations.try_pop(cal_)) {
-      (void)publish_message(*d_.bus, io::kCalibrationChannel, to_message(cal_), scratch_);
+      cdpr::calibration_t m = to_message(cal_);
+      (void)publish_message(*d_.bus, io::kCalibrationChannel, m, scratch_);
+      if (m.applied) applied_cal_ = std::move(m);
     }
   }
 
@@ -278,6 +281,8 @@ class Telemetry {
     h.frames_lost = static_cast<std::int64_t>(camera_.frames_lost);
     h.link_reconnects = 0;
     (void)publish_message(*d_.bus, io::kHealthChannel, h, scratch_);
+    // The geometry in use, again with every health message: a client started later hears it.
+    if (applied_cal_) (void)publish_message(*d_.bus, io::kCalibrationChannel, *applied_cal_, scratch_);
   }
 
   Daemon::Impl& d_;
@@ -296,6 +301,7 @@ class Telemetry {
   LandmarksSample lm_;
   AckSample ack_;
   CalibrationSample cal_;
+  std::optional<cdpr::calibration_t> applied_cal_;
 };
 
 }  // namespace

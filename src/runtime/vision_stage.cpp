@@ -55,6 +55,7 @@ bool VisionStage::step() {
   LandmarksSample s;
   fill_landmarks(s, r, buf, m);
   s.vision_time_s = vision_s;
+  if (image_tap_ != nullptr) (void)image_tap_->offer(buf, io::monotonic_now_ns());  // after the measurement is out
   p_.pool->release(*handle);
   if (!p_.landmarks.try_push(s)) p_.landmarks_dropped.fetch_add(1, std::memory_order_relaxed);
   return true;
@@ -63,7 +64,7 @@ bool VisionStage::step() {
 // vision thread
 void Daemon::Impl::run_vision() {
   name_this_thread("cdpr-vision");
-  VisionStage stage(*detector, *pipe);
+  VisionStage stage(*detector, *pipe, image_tap.get());
   while (!stop_pipeline.load(std::memory_order_relaxed)) {
     // Read the counter before looking: a frame pushed after the look changes it, so wait()
     // returns at once instead of missing the wake-up.

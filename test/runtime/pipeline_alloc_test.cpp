@@ -2,7 +2,8 @@
 // running (DESIGN.md). The daemon's own stages run here, one step each the way their threads
 // take turns: CaptureStage (a FrameSource decoding MJPEG frames of the simulated camera into
 // the pool, the ring, the camera status slot), VisionStage (detection with tracking, the
-// measurement triple buffer, the landmarks queue), ControlStage (the command queue,
+// measurement triple buffer, the landmarks queue, the copy for the user's view),
+// ControlStage (the command queue,
 // Controller::tick with its worker, the state queue) streaming a circle through the LinkProxy /
 // LinkService pair to a link that executes at once. Global operator new is counted
 // (test/alloc_counter.hpp) and so is pthread_mutex_lock, interposed below: every std::mutex,
@@ -24,6 +25,7 @@
 #include "cdpr/robot/robot_model.hpp"
 #include "cdpr/runtime/capture_stage.hpp"
 #include "cdpr/runtime/control_stage.hpp"
+#include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
 #include "cdpr/runtime/pipeline.hpp"
 #include "cdpr/runtime/vision_stage.hpp"
@@ -148,7 +150,9 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
   LinkProxy proxy(channel, 0.5);
 
   CaptureStage capture(source, pipe, cfg.capture.frame_timeout_s);
-  VisionStage vision(*det, pipe);
+  // The user's view's copy of the frame, at a rate that makes every frame a copy.
+  ImageTap image_tap(1000.0, 1920, 1080);
+  VisionStage vision(*det, pipe, &image_tap);
   ControlStage control(cfg, *RobotModel::create(cfg.robot, cfg.drives), proxy, pipe, "");
   // One control period; every 33rd a camera frame goes through capture and vision.
   int frames_missed = 0;
@@ -178,6 +182,7 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunning) {
   EXPECT_EQ(control.controller().status().mode, control::Mode::moving) << control.controller().status().fault_reason;
   EXPECT_EQ(frames_missed, 0);
   EXPECT_GT(pipe.frames_processed.load(), 25u);
+  EXPECT_NE(image_tap.take(), nullptr);  // copies were made (every frame offered)
   EXPECT_GT(control.controller().status().measurement_generation, 15u);
   EXPECT_TRUE(control.controller().status().measured_valid);
   EXPECT_EQ(allocations, 0);

@@ -10,5 +10,7 @@ inline constexpr const char* kStateChannel = "CDPR_STATE";
 inline constexpr const char* kLandmarksChannel = "CDPR_LANDMARKS";
 inline constexpr const char* kHealthChannel = "CDPR_HEALTH";
 inline constexpr const char* kCalibrationChannel = "CDPR_CALIBRATION";
+/// The latest frame, downscaled, as a JPEG (image_t) at lcm.image_rate_hz, for `cdpr view`.
+inline constexpr const char* kImageChannel = "CDPR_IMAGE";
 
 }  // namespace cdpr::io

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 
+#include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/pipeline.hpp"
 #include "cdpr/vision/detector.hpp"
 
@@ -14,7 +15,10 @@ namespace cdpr::runtime {
 
 class VisionStage {
  public:
-  VisionStage(vision::LandmarkDetector& detector, Pipeline& pipeline) : detector_(detector), p_(pipeline) {}
+  /// `image_tap`: offered every measured frame (after its measurement is published) for the
+  /// user's view; null for none.
+  VisionStage(vision::LandmarkDetector& detector, Pipeline& pipeline, ImageTap* image_tap = nullptr)
+      : detector_(detector), p_(pipeline), image_tap_(image_tap) {}
 
   /// Measures one frame if the ring has one; false when it is empty.
   bool step();
@@ -22,6 +26,7 @@ class VisionStage {
  private:
   vision::LandmarkDetector& detector_;
   Pipeline& p_;
+  ImageTap* image_tap_;
   std::uint64_t generation_ = 0;
 };
 
