@@ -15,6 +15,18 @@ if(TARGET cdpr_lcm_types)
   target_link_libraries(cdpr PRIVATE cdpr_lcm_types)  # cdpr ctl speaks the daemon's messages
 endif()
 target_compile_options(cdpr PRIVATE ${CDPR_WARNINGS})
+# `cdpr view`: cpp-httplib serves the page, which is compiled in (apps/cdpr/view_page.html).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_link_libraries(cdpr PRIVATE PkgConfig::HTTPLIB)
+set(view_page_cpp ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
+add_custom_command(
+  OUTPUT ${view_page_cpp}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/cdpr/view_page.html -DOUT=${view_page_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cdpr/embed_page.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cdpr/view_page.html ${CMAKE_CURRENT_SOURCE_DIR}/cdpr/embed_page.cmake
+  COMMENT "Embedding the cdpr view page"
+  VERBATIM)
+target_sources(cdpr PRIVATE ${view_page_cpp})
 # `--version` prints the project's version; only main.cpp needs it (the other files keep their
 # compile flags, so their objects stay cached).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cdpr/main.cpp PROPERTIES

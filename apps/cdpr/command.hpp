@@ -41,5 +41,6 @@ void add_sim_controller_command(CLI::App& app, Context& ctx);
 void add_ctl_command(CLI::App& app, Context& ctx);
 void add_report_command(CLI::App& app, Context& ctx);
 void add_camera_command(CLI::App& app, Context& ctx);
+void add_view_command(CLI::App& app, Context& ctx);
 
 }  // namespace cdpr::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   add_ctl_command(app, ctx);
   add_report_command(app, ctx);
   add_camera_command(app, ctx);
+  add_view_command(app, ctx);
   std::vector<std::string> args(argv + (argc > 0 ? 1 : 0), argv + argc);
   return run_app(app, ctx, std::move(args));
 }
