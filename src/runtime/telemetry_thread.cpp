@@ -3,6 +3,7 @@
 // status made text. Channel names: io/lcm_channels.hpp.
 #include <array>
 #include <cstdio>
+#include <optional>
 
 #include <cdpr/calibration_t.hpp>
 #include <cdpr/command_ack_t.hpp>
@@ -257,7 +258,9 @@ class Telemetry {
       (void)publish_message(*d_.bus, io::kLandmarksChannel, landmarks_msg_, scratch_);
     }
     while (p_.calibrations.try_pop(cal_)) {
-      (void)publish_message(*d_.bus, io::kCalibrationChannel, to_message(cal_), scratch_);
+      cdpr::calibration_t m = to_message(cal_);
+      (void)publish_message(*d_.bus, io::kCalibrationChannel, m, scratch_);
+      if (m.applied) applied_cal_ = std::move(m);
     }
   }
 
@@ -314,6 +317,8 @@ class Telemetry {
     fill_latency(h, latency_.take());
     h.frames_partial = static_cast<std::int64_t>(p_.frames_partial.load());
     (void)publish_message(*d_.bus, io::kHealthChannel, h, scratch_);
+    // The geometry in use, again with every health message: a client started later hears it.
+    if (applied_cal_) (void)publish_message(*d_.bus, io::kCalibrationChannel, *applied_cal_, scratch_);
   }
 
   Daemon::Impl& d_;
@@ -336,6 +341,7 @@ class Telemetry {
   LandmarksSample lm_;
   AckSample ack_;
   CalibrationSample cal_;
+  std::optional<cdpr::calibration_t> applied_cal_;
 };
 
 }  // namespace

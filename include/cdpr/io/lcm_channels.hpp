@@ -12,5 +12,7 @@ inline constexpr const char* kHealthChannel = "CDPR_HEALTH";
 inline constexpr const char* kCalibrationChannel = "CDPR_CALIBRATION";
 /// Simulator only: the robot's true pose (lcm/sim_truth_t.lcm), never published on a real robot.
 inline constexpr const char* kSimTruthChannel = "CDPR_SIM_TRUTH";
+/// The latest frame, downscaled, as a JPEG (image_t) at lcm.image_rate_hz, for `cdpr view`.
+inline constexpr const char* kImageChannel = "CDPR_IMAGE";
 
 }  // namespace cdpr::io

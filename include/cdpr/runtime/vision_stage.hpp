@@ -11,6 +11,7 @@
 #include <cstdint>
 
 #include "cdpr/io/mjpeg_decoder.hpp"
+#include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/pipeline.hpp"
 #include "cdpr/vision/detector.hpp"
 
@@ -19,9 +20,11 @@ namespace cdpr::runtime {
 class VisionStage {
  public:
   /// `decode_windows`: in tracking, decode JPEG frames only under the tracking windows
-  /// (capture.decode_windows); false decodes every frame whole.
-  VisionStage(vision::LandmarkDetector& detector, Pipeline& pipeline, bool decode_windows = true)
-      : detector_(detector), p_(pipeline), decode_windows_(decode_windows) {}
+  /// (capture.decode_windows); false decodes every frame whole. `image_tap`: offered every
+  /// measured frame (after its measurement is published) for the user's view; null for none.
+  VisionStage(vision::LandmarkDetector& detector, Pipeline& pipeline, bool decode_windows = true,
+              ImageTap* image_tap = nullptr)
+      : detector_(detector), p_(pipeline), decode_windows_(decode_windows), image_tap_(image_tap) {}
 
   /// Measures one frame if the ring has one; false when it is empty.
   bool step();
@@ -36,6 +39,7 @@ class VisionStage {
   bool decode_windows_;
   io::MjpegDecoder decoder_;
   std::array<PixelRect, 32> windows_{};
+  ImageTap* image_tap_;
   std::uint64_t generation_ = 0;
 };
 
