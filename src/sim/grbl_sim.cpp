@@ -68,6 +68,7 @@ GrblSimOptions grbl_sim_options(const SimBoardConfig& sim, const RobotModel* mod
 struct GrblSim::State {
   GrblSimOptions opt;
   Pty pty;
+  std::string port_path;
   std::mutex mu;
   std::thread thread;
   std::atomic<bool> quit{false};
@@ -209,6 +210,32 @@ struct GrblSim::State {
       mode = Mode::idle;
     }
     welcome();
+  }
+
+  // Power lost and back: everything but the settings (EEPROM) is gone; the banner comes unasked.
+  void power_up() {
+    ++stats.resets;
+    motion = SimMotion(static_cast<std::size_t>(opt.planner_blocks));
+    apply_limits();
+    rx_head = rx_count = 0;
+    have_current = waiting_dwell = jog_cancel = false;
+    sticky_error = 0;
+    absolute = true;
+    feed_mm_min = 0;
+    gc_pos = motion.position_mm();
+    awaiting_reset = false;
+    mode = settings[22] != 0 ? Mode::alarm : Mode::idle;
+    welcome();
+  }
+
+  // The stable name of the device (link_path) -> the current pty.
+  Result<void> point_link() {
+    if (opt.link_path.empty()) return {};
+    ::unlink(opt.link_path.c_str());
+    if (::symlink(port_path.c_str(), opt.link_path.c_str()) != 0) {
+      return fail("sim board: symlink " + opt.link_path + ": " + std::strerror(errno));
+    }
+    return {};
   }
 
   void alarm(int code) {
@@ -623,7 +650,11 @@ struct GrblSim::State {
         fd = unplugged ? -1 : pty.master_fd();
       }
       if (fd < 0) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        // Unplugged: no I/O, but the board still executes what it had buffered.
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        std::lock_guard<std::mutex> lk(mu);
+        step_time();
+        process_lines();  // replies are dropped by send() while unplugged
         continue;
       }
       pollfd p{fd, POLLIN, 0};
@@ -667,7 +698,8 @@ Result<std::unique_ptr<GrblSim>> GrblSim::start(const GrblSimOptions& options) {
   s.apply_limits();
   s.rng.seed(s.opt.seed);
   s.pty = std::move(*pty);
-  sim->port_path_ = s.pty.slave_path();
+  s.port_path = s.pty.slave_path();
+  if (auto l = s.point_link(); !l) return std::unexpected(l.error());
   // No welcome line now: like a USB board that printed it before the host opened the port.
   s.thread = std::thread([&s] { s.loop(); });
   return sim;
@@ -677,6 +709,7 @@ GrblSim::~GrblSim() {
   if (s_) {
     s_->quit = true;
     if (s_->thread.joinable()) s_->thread.join();
+    if (!s_->opt.link_path.empty()) ::unlink(s_->opt.link_path.c_str());
   }
 }
 
@@ -729,10 +762,29 @@ void GrblSim::set_silent(bool silent) {
   if (silent) s_->out.clear();
 }
 
+std::string GrblSim::port_path() const {
+  std::lock_guard<std::mutex> lk(s_->mu);
+  return s_->port_path;
+}
+
 void GrblSim::unplug() {
   std::lock_guard<std::mutex> lk(s_->mu);
   s_->unplugged = true;
   s_->pty.close();
+  if (!s_->opt.link_path.empty()) ::unlink(s_->opt.link_path.c_str());
+}
+
+Result<void> GrblSim::replug(bool power_cycled) {
+  auto pty = Pty::open();
+  if (!pty) return std::unexpected(pty.error());
+  std::lock_guard<std::mutex> lk(s_->mu);
+  State& s = *s_;
+  s.pty = std::move(*pty);
+  s.port_path = s.pty.slave_path();
+  s.unplugged = false;
+  s.out.clear();
+  if (power_cycled) s.power_up();
+  return s.point_link();
 }
 
 void GrblSim::drop_ok(std::uint64_t nth) {

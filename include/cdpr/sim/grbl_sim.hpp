@@ -45,6 +45,9 @@ struct GrblSimOptions {
   /// wait in the serial buffer), then prints its banner unasked and handles what waited (a soft
   /// reset sent during boot gives a second banner), as real grblHAL does after power-up.
   double boot_s = 0.0;
+  /// Non-empty: a symlink at this path names the current pty (like /dev/serial/by-id/...):
+  /// unplug() removes it, replug() points it at the new pty. Replaced if it exists.
+  std::string link_path;
   std::uint64_t seed = 1;
 };
 
@@ -70,8 +73,8 @@ class GrblSim {
   GrblSim(const GrblSim&) = delete;
   GrblSim& operator=(const GrblSim&) = delete;
 
-  /// The device path the host opens (/dev/pts/N).
-  const std::string& port_path() const { return port_path_; }
+  /// The device path the host opens (/dev/pts/N); a new one after replug().
+  std::string port_path() const;
   SimSteps position_steps() const;
   SimAxes position_mm() const;
   GrblSimStats stats() const;
@@ -82,7 +85,13 @@ class GrblSim {
   // Fault injection.
   void trigger_alarm(int code);        ///< e.g. 1: hard limit; stops at once, waits for a reset
   void set_silent(bool silent);        ///< stops answering and stepping (firmware hang)
-  void unplug();                       ///< closes the pty master
+  /// Closes the pty master (the host reads EIO) and removes the link_path symlink. The board
+  /// keeps running what it had buffered, like a USB board whose cable was pulled.
+  void unplug();
+  /// Opens a new pty (and points link_path at it), like the cable plugged back in. With
+  /// `power_cycled` the board lost power meanwhile: position 0, buffers empty, in alarm when
+  /// homing is enabled ($22), and it prints its banner unasked.
+  Result<void> replug(bool power_cycled);
   void fail_gcode_line(std::uint64_t nth, int code);  ///< the nth motion line answers error:code
   void drop_ok(std::uint64_t nth);     ///< the nth `ok` from now is never sent (a corrupted reply)
 
@@ -91,7 +100,6 @@ class GrblSim {
  private:
   GrblSim() = default;
   std::unique_ptr<State> s_;
-  std::string port_path_;
 };
 
 }  // namespace cdpr::sim
