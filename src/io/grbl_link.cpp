@@ -20,10 +20,6 @@ constexpr char kReset = 0x18;
 constexpr char kJogCancel = static_cast<char>(0x85);
 constexpr double kWriteTimeoutS = 0.5;
 constexpr double kBootloaderS = 2.5;
-// A board still booting when the soft reset went out prints its boot banner first and the
-// reset's banner after it (real grblHAL within about a second of power-up); bring-up goes on
-// only once no banner has come for this long.
-constexpr double kBannerSettleS = 0.3;
 constexpr int kStartupAttempts = 3;
 // Host queue and in-flight capacities (the config caps them further).
 constexpr std::size_t kPendingCapacity = 1024;
@@ -521,8 +517,8 @@ void GrblLink::latch_fault(LinkFault kind, std::string reason, bool stop_motion)
 }
 
 Result<void> GrblLink::clear_fault() {
-  if (snap_.fault == LinkFault::disconnected || !port_.is_open()) {
-    return fail("grbl link: the port is gone (" + snap_.fault_reason + "); reconnect");
+  if (!port_.is_open()) {
+    return fail("grbl link: the port is gone (" + snap_.fault_reason + "); waiting for it to come back");
   }
   const double timeout = board_.response_timeout_s;
   // A reset we sent (emergency stop, stop sequence) must have completed first.
@@ -657,6 +653,7 @@ Result<GrblStatus> GrblLink::query_status() {
 }
 
 void GrblLink::update_snapshot() {
+  snap_.port_open = port_.is_open();
   snap_.lines_pending = pending_.size();
   snap_.lines_in_flight = in_flight_.size();
   // A silent board never completes its reset: that is the no_response fault, not a stop to wait for.

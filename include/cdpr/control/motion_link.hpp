@@ -71,6 +71,13 @@ struct LinkSnapshot {
   double reported_age_s = 0;  ///< how old the last status report is
   /// Target of the last move queued (what the board is heading to), mm.
   std::array<double, kCables> commanded_axis_mm{};
+  /// The port is open (false once it vanished, until it was reopened).
+  bool port_open = false;
+  /// Times the port was reopened after it vanished, and whether the board had reset meanwhile
+  /// (its banner came unasked, or it was in alarm at position 0) the latest time: then its
+  /// position is not the robot's and the robot needs homing.
+  std::uint32_t reopens = 0;
+  bool board_was_reset = false;
   std::size_t lines_pending = 0;    ///< queued on the host, not yet sent
   std::size_t lines_in_flight = 0;  ///< sent, not yet acknowledged
   LinkStats stats;

@@ -47,6 +47,15 @@ struct GrblBoardInfo {
   bool started_in_alarm = false;
 };
 
+/// What GrblLink::reopen() found on the board.
+struct GrblReopen {
+  /// The board restarted while it was gone (its banner came unasked, or it is in alarm at
+  /// position 0): its position is not the robot's.
+  bool board_reset = false;
+  std::string evidence;  ///< why board_reset ("welcome banner after reopening", ...), else ""
+  bool stopped_motion = false;  ///< it was still moving (buffered lines) and was stopped
+};
+
 class GrblLink final : public control::MotionLink {
  public:
   /// Opens `board.port` at `board.baud` and brings the board up (see above). Fails with a one-line
@@ -68,6 +77,16 @@ class GrblLink final : public control::MotionLink {
   Result<void> wait_for(const std::function<bool()>& pred, double timeout_s);
   /// Jog cancel (0x85): stops a `$J=` jog and discards the queued jog moves.
   void jog_cancel();
+  /// Reads `$$` and keeps the cable axes' steps/mm, max rate and acceleration, which reopen()
+  /// checks a board that came back against.
+  Result<void> remember_settings();
+  /// After the port vanished: opens board.port again and checks the board without resetting it
+  /// (banners may settle, `$I`, `$$` against remember_settings(), a status report); a board still
+  /// running buffered lines is stopped (feed hold, then flushed once held: position kept). The
+  /// latched fault stays until clear_fault(); snapshot().reopens / board_was_reset say what was
+  /// found. Blocks for up to a few response timeouts. Fails with a one-line reason (port still
+  /// missing, no answer, garbage, settings changed), the port closed again.
+  Result<GrblReopen> reopen();
 
   // MotionLink
   void poll() override;
@@ -103,7 +122,14 @@ class GrblLink final : public control::MotionLink {
   Result<std::vector<std::string>> command_raw(std::string_view line, double timeout_s);
   /// command() after the banners stopped (bring-up): a reset that flushed the line is retried.
   Result<std::vector<std::string>> settled_command(std::string_view line, double timeout_s);
+  // A board still booting when the soft reset went out prints its boot banner first and the
+  // reset's banner after it (real grblHAL within about a second of power-up); bring-up goes on
+  // only once no banner has come for this long.
+  static constexpr double kBannerSettleS = 0.3;
   Result<void> startup();
+  Result<GrblReopen> check_reopened();
+  Result<void> check_settings_kept();
+  std::map<int, double> settings_baseline_;  ///< remember_settings()
   double now_s() const;
 
   SerialPort port_;
