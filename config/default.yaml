@@ -136,6 +136,10 @@ board:
   # runs slower than the plan. Default 9000.
   max_rate_mm_min: [9000, 9000, 9000, 9000]
   acceleration_mm_s2: [500, 500, 500, 500]
+  reopen:                        # the daemon reopens a port that vanished with back-off (motion stays stopped):
+    initial_s: 0.5               # first delay, s
+    factor: 2                    # delay growth per failed attempt, [1, 100]
+    max_s: 10                    # largest delay, s
 
 control:
   loop_rate_hz: 500              # motion control loop rate (absolute clock_nanosleep), Hz, [1, 10000]

@@ -37,6 +37,13 @@ void parse_board_section(YamlMap& m, BoardConfig& out) {
   }
   m.read("max_rate_mm_min", out.max_rate_mm_min, Range{1, 1e6});
   m.read("acceleration_mm_s2", out.acceleration_mm_s2, Range{1, 1e6});
+  if (auto reopen = m.map("reopen")) {
+    reopen->read("initial_s", out.reopen_initial_s, Range{0.001, 3600});
+    reopen->read("factor", out.reopen_factor, Range{1, 100});
+    reopen->read("max_s", out.reopen_max_s, Range{0.001, 3600});
+    reopen->finish();
+    if (out.reopen_max_s < out.reopen_initial_s) m.fail("reopen", "max_s must be at least initial_s");
+  }
   m.finish();
 }
 

@@ -26,6 +26,9 @@ TEST(ConfigBoard, DefaultsAndDocumentedFile) {
   EXPECT_DOUBLE_EQ(d.board.status_poll_rate_hz, m.board.status_poll_rate_hz);
   EXPECT_DOUBLE_EQ(d.board.response_timeout_s, m.board.response_timeout_s);
   EXPECT_EQ(d.control.max_queued_lines, m.control.max_queued_lines);
+  EXPECT_DOUBLE_EQ(d.board.reopen_initial_s, m.board.reopen_initial_s);
+  EXPECT_DOUBLE_EQ(d.board.reopen_factor, m.board.reopen_factor);
+  EXPECT_DOUBLE_EQ(d.board.reopen_max_s, m.board.reopen_max_s);
   EXPECT_EQ(d.sim.seed, m.sim.seed);
   const Config s = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
   EXPECT_NE(s.sim.true_geometry.effective_diameter_mm[0], 0.0);
@@ -38,6 +41,7 @@ TEST(ConfigBoard, ValuesAreRead) {
   axis_letters: xyzb
   rx_buffer_bytes: 255
   unlock_on_startup: true
+  reopen: {initial_s: 0.25, factor: 3, max_s: 4}
 control: {loop_rate_hz: 250, max_queued_lines: 8, max_lines_in_flight: 3}
 sim:
   seed: 7
@@ -49,6 +53,9 @@ sim:
   EXPECT_EQ(c.board.axis_letters, "XYZB");
   EXPECT_EQ(c.board.rx_buffer_bytes, 255);
   EXPECT_TRUE(c.board.unlock_on_startup);
+  EXPECT_DOUBLE_EQ(c.board.reopen_initial_s, 0.25);
+  EXPECT_DOUBLE_EQ(c.board.reopen_factor, 3.0);
+  EXPECT_DOUBLE_EQ(c.board.reopen_max_s, 4.0);
   EXPECT_DOUBLE_EQ(c.control.loop_rate_hz, 250.0);
   EXPECT_EQ(c.control.max_queued_lines, 8);
   EXPECT_EQ(c.control.max_lines_in_flight, 3);
@@ -77,6 +84,10 @@ TEST(ConfigBoard, ErrorsNameFileLineAndKey) {
             std::string::npos);
   EXPECT_NE(error_of("board:\n  unlock_on_startup: maybe\n").find("board.unlock_on_startup"), std::string::npos);
   EXPECT_EQ(error_of("board:\n  parity: even\n"), "t.yaml:4: board.parity: unknown key");
+  EXPECT_EQ(error_of("board:\n  reopen: {initial_s: 5, max_s: 1}\n"),
+            "t.yaml:4: board.reopen: max_s must be at least initial_s");
+  EXPECT_NE(error_of("board:\n  reopen: {factor: 0.5}\n").find("board.reopen.factor"), std::string::npos);
+  EXPECT_NE(error_of("board:\n  reopen: {delay: 1}\n").find("board.reopen.delay: unknown key"), std::string::npos);
 }
 
 TEST(ConfigControl, ErrorsNameFileLineAndKey) {

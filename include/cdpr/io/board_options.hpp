@@ -36,6 +36,11 @@ struct BoardConfig {
   /// Expected $110-$113 (max rate, mm/min) and $120-$123 (acceleration, mm/s^2) per axis.
   std::array<double, kCables> max_rate_mm_min{9000, 9000, 9000, 9000};
   std::array<double, kCables> acceleration_mm_s2{500, 500, 500, 500};
+  /// The daemon reopening a port that vanished: first delay, growth factor per failed attempt,
+  /// largest delay (like capture.reopen).
+  double reopen_initial_s = 0.5;
+  double reopen_factor = 2.0;
+  double reopen_max_s = 10.0;
 };
 
 
