@@ -156,7 +156,12 @@ CommandAck Controller::submit_immediate(const ControllerCommand& cmd, double now
   }
   status_.mode = Mode::idle;
   status_.fault_reason.clear();
-  status_.homed = false;  // a reset may have lost the position: home again
+  // A reset may have lost the position: home again. A board that was only unplugged and came
+  // back without a reset kept it (its position is adopted below either way).
+  const LinkSnapshot& ls = link_.snapshot();
+  const bool position_kept = board_lost_ && ls.reopens > reopens_at_loss_ && !ls.board_was_reset;
+  if (!position_kept) status_.homed = false;
+  board_lost_ = false;
   pose_synced_ = false;
   ack.accepted = true;
   return ack;
@@ -688,6 +693,9 @@ void Controller::enter_fault(std::string reason) {
   if (status_.mode == Mode::fault) return;
   status_.mode = Mode::fault;
   status_.fault_reason = reason;
+  // Whichever path noticed it (the stream or the link check), a vanished port is the cause.
+  board_lost_ = link_.snapshot().fault == LinkFault::disconnected;
+  reopens_at_loss_ = link_.snapshot().reopens;
   phase_ = Phase::none;
   homing_.reset();
   if (status_.active_id != 0) finish(false, std::move(reason));

@@ -214,6 +214,48 @@ TEST(Controller, LinkFaultAndLostCameraEndInFault) {
   EXPECT_NE(lost.ctl->status().fault_reason.find("landmarks lost"), std::string::npos);
 }
 
+// The board's port vanished mid-path and came back: the command ends failed with the reason,
+// nothing moves by itself, and `clear` keeps `homed` only if the board kept its position (the
+// position is adopted either way).
+void lose_board_mid_path(bool board_reset) {
+  Rig rig(false);
+  for (int i = 0; i < 50; ++i) rig.step();
+  ASSERT_TRUE(rig.send(1, "home").accepted);
+  ASSERT_TRUE(rig.run_until_finished(1));
+  ASSERT_TRUE(rig.ctl->status().homed);
+  ASSERT_TRUE(rig.send(2, "goto", {600, 520}).accepted);
+  for (int i = 0; i < 100; ++i) rig.step();
+  rig.board.raise(LinkFault::disconnected, "/dev/ttyACM0: read failed: Input/output error");
+  rig.board.snap_.port_open = false;
+  rig.step();
+  const ControllerStatus& st = rig.ctl->status();
+  EXPECT_EQ(st.mode, Mode::fault);
+  EXPECT_EQ(st.finished_id, 2);
+  EXPECT_FALSE(st.finished_ok);
+  EXPECT_NE(st.finished_reason.find("Input/output error"), std::string::npos) << st.finished_reason;
+  // Back (the double's clear_fault() then succeeds), at a position of its own.
+  rig.board.snap_.port_open = true;
+  rig.board.snap_.reopens = 1;
+  rig.board.snap_.board_was_reset = board_reset;
+  rig.board.snap_.reported_axis_mm = board_reset ? std::array<double, 4>{} : std::array<double, 4>{3, -2, 1, 4};
+  const int moves = rig.board.moves;
+  for (int i = 0; i < 200; ++i) rig.step();
+  EXPECT_EQ(rig.ctl->status().mode, Mode::fault);  // latched until clear
+  ASSERT_TRUE(rig.send(3, "clear").accepted);
+  for (int i = 0; i < 200; ++i) rig.step();
+  EXPECT_EQ(rig.board.moves, moves);  // motion never resumes by itself
+  EXPECT_EQ(rig.ctl->status().mode, Mode::idle);
+  EXPECT_EQ(rig.ctl->status().homed, !board_reset);
+  const MotorSteps adopted = rig.ctl->status().commanded_steps;
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(adopted[static_cast<std::size_t>(k)],
+              std::llround(rig.board.snap_.reported_axis_mm[static_cast<std::size_t>(k)] * rig.nominal.steps_per_mm(k)));
+  }
+}
+
+TEST(Controller, BoardBackWithItsPositionStaysHomedAndIsAdopted) { lose_board_mid_path(false); }
+TEST(Controller, BoardBackAfterAResetIsNotHomed) { lose_board_mid_path(true); }
+
 TEST(Controller, CalibrationInTheLoopAppliesAModelThatHomesFaster) {
   Rig rig;
   for (int i = 0; i < 50; ++i) rig.step();

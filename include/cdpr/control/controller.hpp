@@ -271,6 +271,10 @@ class Controller {
   std::optional<RobotModel> written_model_;  ///< applied once its calibration file is written
   std::optional<calib::GeometryCalibration> last_calibration_;
   bool pose_synced_ = false;
+  /// The fault is the board's port vanishing (LinkFault::disconnected), seen at
+  /// LinkSnapshot::reopens == reopens_at_loss_: `clear` keeps `homed` if it came back unreset.
+  bool board_lost_ = false;
+  std::uint32_t reopens_at_loss_ = 0;
 };
 
 }  // namespace cdpr::control
