@@ -60,6 +60,16 @@ Result<std::unique_ptr<io::FrameSource>> open_source(Daemon::Impl& d) {
   return fail("capture.source: unknown source '" + c.source + "'");
 }
 
+// The rule after a restart is the one after a reconnect: a board in alarm at position 0 has
+// reset (power-up), anything else kept the robot's position, which the controller adopts.
+std::string start_note(Daemon::Impl& d) {
+  const control::LinkSnapshot& s = d.link->snapshot();
+  bool at_zero = true;
+  for (double v : s.reported_axis_mm) at_zero = at_zero && v == 0.0;
+  if (d.link->info().started_in_alarm && at_zero) return "board found after a reset (in alarm at position 0): not homed";
+  return "board found: position adopted, " + board_pose_text(*d.model, s);
+}
+
 }  // namespace
 
 Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
@@ -133,6 +143,9 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
   auto link = io::GrblLink::connect(board, cfg.control);
   if (!link) return fail("board " + board.port + ": " + link.error().message);
   d->link = std::move(*link);
+  if (auto r = d->link->remember_settings(); !r) return fail("board " + board.port + ": " + r.error().message);
+  d->link_start_note = start_note(*d);
+  std::fprintf(stderr, "cdpr-servod: %s\n", d->link_start_note.c_str());
   d->link_status.set("ok");
 
   auto source = open_source(*d);

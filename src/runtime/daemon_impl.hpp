@@ -83,6 +83,10 @@ struct Daemon::Impl {
   // Off the frame path.
   SharedText camera_text{};  ///< the camera status as text (telemetry thread)
   SharedText link_status{};
+  /// What start-up found on the board (its position adopted, or reset); the link thread shows
+  /// it beside the link state until the board is lost.
+  std::string link_start_note;
+  std::atomic<std::uint32_t> link_reopens{0};  ///< the port reopened after it vanished
   ThreadStats link_stats{0.001};
   ThreadStats lcm_stats{0};
 
@@ -101,6 +105,9 @@ struct Daemon::Impl {
   void run_telemetry();  // lcm thread (telemetry_thread.cpp)
   void join_all();
 };
+
+/// "at (x, y) mm": the pose the board's reported position means in `model` (any thread).
+std::string board_pose_text(const RobotModel& model, const control::LinkSnapshot& s);
 
 /// The simulated board's true effector pose now (sim mode; any thread).
 Eigen::Vector2d sim_true_pose(Daemon::Impl& d);
