@@ -95,6 +95,8 @@ nlohmann::json state_json(const cdpr::state_t& s, double age_s) {
           {"target_steps", s.target_steps},
           {"reported_steps", s.reported_steps},
           {"reported_valid", s.reported_valid != 0},
+          {"board_mm", pose(s.board)},
+          {"board_valid", s.board_valid != 0},
           {"loop_time_s", s.loop_time_s}};
 }
 

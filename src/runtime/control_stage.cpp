@@ -128,6 +128,13 @@ void ControlStage::push_state(const control::ControllerStatus& st, std::int64_t 
     s.reported_steps[i] = reported[i];
   }
   s.reported_valid = link_snap.position_valid;
+  if (link_snap.position_valid) {
+    // What the board says, beside what the camera measures (after a restart or a reconnect the
+    // two are the check that the adopted position is the robot's).
+    const ForwardResult f = ctl_.model().forward(ctl_.model().lengths_for_steps(reported), st.commanded_mm);
+    s.board_mm = f.pose_mm;
+    s.board_valid = f.converged;
+  }
   s.loop_time_s = static_cast<double>(io::monotonic_now_ns() - t0_ns) * 1e-9;
   if (st.measurement_generation != latency_generation_ && st.measured_valid) {
     // The frame this state used for the first time: its age now is the frame-to-state latency.

@@ -67,6 +67,8 @@ void fill(cdpr::state_t& m, const StateSample& s, const std::string& mode_name) 
   m.target_steps.assign(s.target_steps.begin(), s.target_steps.end());
   m.reported_steps.assign(s.reported_steps.begin(), s.reported_steps.end());
   m.reported_valid = s.reported_valid;
+  m.board = {s.board_mm.x(), s.board_mm.y()};
+  m.board_valid = s.board_valid;
   m.loop_time_s = s.loop_time_s;
 }
 
@@ -276,7 +278,7 @@ class Telemetry {
     h.link_status = d_.link_status.get();
     h.camera_reopens = static_cast<std::int64_t>(camera_.reopens);
     h.frames_lost = static_cast<std::int64_t>(camera_.frames_lost);
-    h.link_reconnects = 0;
+    h.link_reconnects = static_cast<std::int64_t>(d_.link_reopens.load(std::memory_order_relaxed));
     (void)publish_message(*d_.bus, io::kHealthChannel, h, scratch_);
   }
 

@@ -166,8 +166,9 @@ TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
   cdpr::command_ack_t ack{5, 0x5eed, 6, "home", true, true, true, "", 3, {0.5, 0.2, 0.05}};
   expect_count_checked(ack, 3 * 8, "command_ack_t");
 
-  const cdpr::state_t st = sample_state();  // 4 cables; after the count: 3 arrays, reported_valid, loop_time_s
-  expect_count_checked(st, 4 * 3 * 8 + 1 + 8, "state_t");
+  // 4 cables; after the count: 3 arrays, reported_valid, board, board_valid, loop_time_s
+  const cdpr::state_t st = sample_state();
+  expect_count_checked(st, 4 * 3 * 8 + 1 + 16 + 1 + 8, "state_t");
 
   cdpr::landmarks_t lm;
   lm.utime = 10;

@@ -41,6 +41,8 @@ struct StateSample {
   std::array<std::int64_t, kCables> target_steps{};
   std::array<std::int64_t, kCables> reported_steps{};
   bool reported_valid = false;
+  Eigen::Vector2d board_mm = Eigen::Vector2d::Zero();  ///< forward kinematics of reported_steps
+  bool board_valid = false;
   double loop_time_s = 0;
 };
 
