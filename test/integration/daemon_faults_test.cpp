@@ -1,6 +1,6 @@
 // cdpr-servod survives bad input and broken hardware and says so: corrupt frames are counted,
 // a frame source that stops is reported, a serial port that disappears is a fault with the
-// motion stopped, malformed LCM commands are refused or ignored; the daemon stays up and exits
+// motion stopped (and reopening it is tried, with back-off), malformed LCM commands are refused or ignored; the daemon stays up and exits
 // 0 on SIGTERM.
 #include <gtest/gtest.h>
 
@@ -18,6 +18,7 @@
 
 #include "cdpr/io/lcm_bus.hpp"
 #include "daemon_client_support.hpp"
+#include "daemon_listener.hpp"
 #include "daemon_process_support.hpp"
 #include "run_program.hpp"
 
@@ -25,44 +26,6 @@ namespace cdpr::test {
 namespace {
 
 namespace fs = std::filesystem;
-
-double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Listens on the daemon's channels and keeps the latest of each.
-struct Listener {
-  explicit Listener(const std::string& url) : bus(std::move(*io::open_lcm_bus(url))) {
-    (void)bus->subscribe("CDPR_HEALTH", [this](std::string_view, std::span<const std::uint8_t> d) {
-      if (auto m = io::decode_message<cdpr::health_t>(d)) health = *m, ++healths;
-    });
-    (void)bus->subscribe("CDPR_STATE", [this](std::string_view, std::span<const std::uint8_t> d) {
-      if (auto m = io::decode_message<cdpr::state_t>(d)) state = *m, ++states;
-    });
-    (void)bus->subscribe("CDPR_COMMAND_ACK", [this](std::string_view, std::span<const std::uint8_t> d) {
-      if (auto m = io::decode_message<cdpr::command_ack_t>(d)) acks.push_back(*m);
-    });
-  }
-  template <class Pred>
-  bool wait_until(Pred pred, double timeout_s) {
-    const double end = now_s() + timeout_s;
-    while (now_s() < end) {
-      (void)bus->handle(0.05);
-      if (pred()) return true;
-    }
-    return false;
-  }
-  std::unique_ptr<io::Bus> bus;
-  cdpr::health_t health;
-  cdpr::state_t state;
-  int healths = 0, states = 0;
-  std::vector<cdpr::command_ack_t> acks;
-};
 
 TEST(DaemonFaults, CorruptFramesEndOfFramesAndAVanishedPortAreReportedNotFatal) {
   const std::string dir = testing::TempDir() + "/daemon_faults";
@@ -127,7 +90,8 @@ TEST(DaemonFaults, CorruptFramesEndOfFramesAndAVanishedPortAreReportedNotFatal) 
   board->wait(5);
   EXPECT_TRUE(lcm.wait_until([&] { return lcm.state.mode == "fault"; }, 15)) << lcm.state.mode;
   EXPECT_FALSE(lcm.state.fault.empty());
-  EXPECT_TRUE(lcm.wait_until([&] { return lcm.health.link_status.find("fault") != std::string::npos; }, 5))
+  EXPECT_TRUE(lcm.wait_until([&] { return lcm.health.link_status.find("board lost: ") != std::string::npos &&
+                                           lcm.health.link_status.find("; reopening in ") != std::string::npos; }, 5))
       << lcm.health.link_status;
   const CtlResult refused = ctl(url, "goto 470 450");
   EXPECT_EQ(refused.exit_code, 1) << refused.err;
