@@ -14,6 +14,7 @@
 #include <cdpr/image_t.hpp>
 
 #include "cdpr/io/jpeg_write.hpp"
+#include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/io/lcm_channels.hpp"
 #include "daemon_impl.hpp"
 
@@ -58,11 +59,21 @@ void Daemon::Impl::run_image() {
   cdpr::image_t msg;
   msg.instance_id = instance_id;
   std::vector<std::uint8_t> scratch;
+  // For frames handed over as JPEG: decoded whole here, at low priority, then decimated.
+  io::MjpegDecoder decoder;
+  io::FrameBuffer decoded(pipe->pool->buffer(0).max_width_px(), pipe->pool->buffer(0).max_height_px());
+  ImageCopy from_jpeg = ImageCopy::sized(decoded.max_width_px(), decoded.max_height_px());
   while (!stop_pipeline.load(std::memory_order_relaxed)) {
     const ImageCopy* copy = image_tap->take();
     if (copy == nullptr) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
       continue;
+    }
+    if (copy->is_jpeg) {
+      if (!decoder.decode(copy->jpeg, decoded) || !from_jpeg.copy_planes(decoded.view())) continue;
+      from_jpeg.capture_ns = copy->capture_ns;
+      from_jpeg.sequence = copy->sequence;
+      copy = &from_jpeg;
     }
     auto jpeg = io::encode_jpeg_planes(copy->view(), kJpegQuality);
     if (!jpeg) continue;  // an empty copy: nothing to show

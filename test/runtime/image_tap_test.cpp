@@ -50,6 +50,27 @@ TEST(ImageTap, CopiesEveryStepthPixelWithTheFramesTimeAndSequence) {
   EXPECT_EQ(tap.take(), nullptr);  // nothing new since
 }
 
+// A frame handed over as JPEG may have only its tracking windows decoded: its bytes are copied.
+TEST(ImageTap, AFrameHandedOverAsJpegIsCopiedAsItsBytes) {
+  io::FrameBuffer f(1920, 1080);
+  fill(f, 1920, 1080);
+  f.jpeg.assign({0xff, 0xd8, 0x01, 0x02, 0xff, 0xd9});
+  f.sequence = 7;
+  ImageTap tap(5.0, 1920, 1080);
+  ASSERT_TRUE(tap.offer(f, 1'000'000'000));
+  const ImageCopy* c = tap.take();
+  ASSERT_NE(c, nullptr);
+  EXPECT_TRUE(c->is_jpeg);
+  EXPECT_EQ(c->jpeg, f.jpeg);
+  EXPECT_EQ(c->sequence, 7u);
+  f.jpeg.clear();  // the next one holds its planes: copied as planes
+  ASSERT_TRUE(tap.offer(f, 2'000'000'000));
+  c = tap.take();
+  ASSERT_NE(c, nullptr);
+  EXPECT_FALSE(c->is_jpeg);
+  EXPECT_EQ(c->width_px, 640);
+}
+
 TEST(ImageTap, CopiesAtMostAtItsRate) {
   io::FrameBuffer f(640, 480);
   fill(f, 640, 480);

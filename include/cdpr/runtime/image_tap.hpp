@@ -26,15 +26,26 @@ struct ImageCopy {
   int step = 1;
   std::int64_t capture_ns = 0;
   std::uint64_t sequence = 0;
+  /// A frame the source handed over as JPEG (the vision stage may have decoded only its
+  /// tracking windows): its bytes, copied instead of the planes; the image thread decodes them.
+  bool is_jpeg = false;
+  std::vector<std::uint8_t> jpeg;  ///< capacity reserved once (kMaxJpegBytes)
 
-  /// The copy as planes (valid while the copy is not overwritten).
+  /// The copy as planes (valid while the copy is not overwritten; not for an `is_jpeg` copy).
   YCbCrView view() const;
+  /// Room for a decimated copy of frames up to max_width_px x max_height_px.
+  static ImageCopy sized(int max_width_px, int max_height_px);
+  /// Copies `frame` decimated to at most ImageTap::kMaxWidthPx wide; false if it does not fit.
+  /// No allocation.
+  bool copy_planes(const YCbCrView& frame);
 };
 
 class ImageTap {
  public:
   /// Copies are at most this wide (a frame is decimated by the smallest step that fits).
   static constexpr int kMaxWidthPx = 640;
+  /// A JPEG frame larger than this is not copied (a 1080p webcam frame is 0.1-0.5 MB).
+  static constexpr std::size_t kMaxJpegBytes = 4u << 20;
   /// `rate_hz` > 0: copies per second at most; frames up to max_width_px x max_height_px.
   ImageTap(double rate_hz, int max_width_px, int max_height_px);
 
