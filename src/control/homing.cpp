@@ -44,7 +44,7 @@ HomingState Homing::update(const Eigen::Vector2d& measured_mm, double sigma_mm) 
   }
   if (count_ >= std::min(cfg_.homing_max_iterations, kMaxIterations)) {
     state_ = HomingState::failed;
-    failure_ = "homing did not reach the tolerance within the iteration limit";
+    failure_ = "the camera-measured error stayed above servo.homing_tolerance_mm for servo.homing_max_iterations measurements";
     return state_;
   }
   Eigen::Vector2d step = map_.partialPivLu().solve(target_mm_ - measured_mm);
