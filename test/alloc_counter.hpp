@@ -7,6 +7,10 @@
 #include <cstdlib>
 #include <new>
 
+// operator new below is malloc and delete is free, on purpose; GCC 12 cannot see through the
+// replacement when it inlines a std::vector's destructor and calls the pair mismatched.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace cdpr::test::alloc_detail {
 inline std::atomic<bool> counting{false};
 inline std::atomic<long> allocations{0};
