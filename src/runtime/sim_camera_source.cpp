@@ -41,7 +41,6 @@ SimCameraSource::SimCameraSource(std::unique_ptr<sim::SimCamera> camera, PoseFn 
       slots_[i].jpeg.reserve(2u << 20);
       (void)free_.try_push(i);
     }
-    thread_ = std::thread([this] { render_loop(); });
   }
 }
 
@@ -124,6 +123,8 @@ Result<io::GrabStatus> SimCameraSource::grab(io::FrameBuffer& into, double timeo
 }
 
 Result<io::GrabStatus> SimCameraSource::grab_rendered(io::FrameBuffer& into, double timeout_s) {
+  // Started by the first grab: frames rendered before anyone takes them would only be lost.
+  if (!thread_.joinable()) thread_ = std::thread([this] { render_loop(); });
   const std::int64_t deadline = io::monotonic_now_ns() + static_cast<std::int64_t>(std::max(0.0, timeout_s) * 1e9);
   std::uint32_t k = 0;
   for (;;) {

@@ -4,7 +4,10 @@
 // frames that decode to 1080p and detect. No timing assertions beyond what sleeping guarantees.
 #include "cdpr/runtime/sim_camera_source.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -139,6 +142,45 @@ TEST(SimCameraSource, PoseOutsideTheImageIsAnErrorForThatFrame) {
   ASSERT_TRUE(good) << good.error().message;
   EXPECT_EQ(frame.sequence, 1u);  // the failed frame still counted
   EXPECT_FALSE(SimCameraSource::create(cfg, {}));
+}
+
+// The daemon's way: rendered on the source's own thread, handed over as JPEG bytes (the vision
+// stage decodes them). Frames keep their order and stamps; a consumer that stops taking them
+// makes the camera lose frames, counted, not queue them up.
+TEST(SimCameraSource, RenderThreadHandsOverJpegInOrderAndCountsLostFrames) {
+  Config cfg = sim_config();
+  cfg.sim.camera.rate_hz = 50;
+  std::atomic<int> calls{0};
+  auto src = SimCameraSource::create(cfg, [&] {
+    ++calls;
+    return Eigen::Vector2d(470, 450);
+  }, true, true);
+  ASSERT_TRUE(src) << src.error().message;
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(calls.load(), 0);  // nothing rendered before the first grab
+  io::FrameBuffer frame(1920, 1080);
+  io::MjpegDecoder decoder;
+  auto det = detector_for(cfg);
+  std::int64_t last_capture = 0;
+  std::uint64_t last_sequence = 0;
+  for (int i = 0; i < 4; ++i) {
+    auto st = (*src)->grab(frame, 2.0);
+    ASSERT_TRUE(st) << st.error().message;
+    ASSERT_EQ(*st, io::GrabStatus::frame);
+    ASSERT_FALSE(frame.jpeg.empty());
+    EXPECT_GE(frame.ready_ns, frame.capture_ns);
+    if (i > 0) {
+      EXPECT_GT(frame.sequence, last_sequence);
+      EXPECT_GE(frame.capture_ns - last_capture, 20'000'000);
+    }
+    last_capture = frame.capture_ns;
+    last_sequence = frame.sequence;
+    ASSERT_TRUE(decoder.decode(frame.jpeg, frame));
+    EXPECT_LT(effector_error_mm(det.detect(frame.view()), Eigen::Vector2d(470, 450)), 0.1) << "frame " << i;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));  // 20 deadlines, 4 slots
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE((*src)->grab(frame, 2.0));
+  EXPECT_GT((*src)->frames_lost(), 0u);
 }
 
 }  // namespace
