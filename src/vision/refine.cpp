@@ -970,27 +970,34 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
 
 namespace {
 
-// Reddish material beside a landmark (orange card, wood, pink paper, a reddish pulley: excess red
-// 40-90 against the paper's ~110) is a second step of the excess red right beyond the paper's:
-// paper -> reddish -> grey. Where the reddish part ends within a few px of the edge (a thin band,
-// a disk's rim near a corner) no level beyond the edge is its own, and the excess-red line lands
-// between the two steps. Grey has no chroma, so the chroma signal normal to the reddish colour's
-// (Cr, Cb) is zero on the reddish part and on grey alike: there the paper's edge is the only step.
-// A sample beyond a side is reddish when its chroma lies off the line from grey to the paper's by
-// more than kReddishOffE (excess-red units; pink paper ~17, wood 20-30, orange card ~50 in full
-// light): a blur of the paper's edge into grey stays on that line, whatever its mix, and so does
-// JPEG's ringing of the paper's step, to a few units.
+// Coloured material beside a landmark is a second step of the excess red right beyond the
+// paper's: reddish material (orange card, wood, pink paper, a reddish pulley: excess red 40-90
+// against the paper's ~110) as paper -> reddish -> grey, and a green or blue board (excess red
+// -35 to -45) behind a grey band (a platform's rim, a disk's or a bar's edge 1-3 px beyond the
+// side) as paper -> grey -> board. Where the band ends within a few px of the edge no level
+// beyond the edge is its own, and the excess-red line lands between the two steps (a platform
+// rim 2 mm wide on a green board: all four sides of the effector 0.45 px out at JPEG q85, luma
+// not measurable there). Grey has no chroma, so the chroma signal normal to the material's
+// (Cr, Cb) is zero on the material and on grey alike: there the paper's edge is the only step.
+// A sample beyond a side is coloured when its chroma lies off the line from grey to the paper's
+// by more than kReddishOffE (excess-red units; pink paper ~17, wood 20-30, orange card ~50 in
+// full light, green board ~40): a blur of the paper's edge into grey stays on that line,
+// whatever its mix, and so does JPEG's ringing of the paper's step, to a few units. Each side
+// has its own material's colour (a strip beside one, the board beside another): a side takes
+// its line from the signal nulling its own colour.
 constexpr double kReddishOffE = 10.0;
-constexpr double kReddishMinE = 15.0;        // ... and has excess red (not green, blue, purple)
-constexpr int kReddishSamples = 3;           // of kOutsideSamples x 4 per side, to call it reddish
+constexpr double kReddishMinE = 15.0;        // ... and |excess red| (not purple, not a pale tint)
+constexpr int kReddishSamples = 3;           // of kOutsideSamples x 4 per side, to call it coloured
 constexpr int kOutsideSamples = 12;          // along a side, at each distance beyond it
 constexpr double kOutsidePx[4] = {1.5, 2.5, 4.0, 6.0};
+constexpr double kSameColourCos = 0.97;  // two sides' materials of one colour (within 14 degrees)
 
-// The reddish material's chroma (E, 1.402 (Cb - 128)) beyond the sides (the mean of the samples
-// farthest off the paper's line: least mixed with the paper or grey) and how many reddish
-// samples each side has; false if there are none.
+
+// Per side, the coloured material's chroma (E, 1.402 (Cb - 128)) beyond it (the mean of that
+// side's samples farthest off the paper's line: least mixed with the paper or grey) and how many
+// coloured samples it has; false if no side has any.
 template <class Signal>
-bool outside_colours(const Signal& sig, const SquareFit& fit, double& paper_level, double reddish[2],
+bool outside_colours(const Signal& sig, const SquareFit& fit, std::array<std::array<double, 2>, 4>& colour,
                      std::array<int, 4>& count) {
   const auto er = mix_signal(sig, 1, 0), eb = mix_signal(sig, 0, 1);
   const Point2 c = fit.center_px;
@@ -1002,13 +1009,14 @@ bool outside_colours(const Signal& sig, const SquareFit& fit, double& paper_leve
       pr += vr / 9, pb += vb / 9;
     }
   }
-  paper_level = std::hypot(pr, pb);
+  const double paper_level = std::hypot(pr, pb);
   if (!(paper_level > kMinContrast)) return false;
   const double ur = pr / paper_level, ub = pb / paper_level;
-  std::array<double, 4 * 4 * kOutsideSamples * 3> smp;  // (E, Cb, off-line) of the reddish samples
-  std::size_t n = 0;
-  double off_max = 0;
+  bool any = false;
   for (std::size_t k = 0; k < 4; ++k) {
+    std::array<double, kOutsideSamples * 4 * 3> smp;  // (E, Cb, off-line) of the coloured samples
+    std::size_t n = 0;
+    double off_max = 0;
     const Point2 a = fit.corners_px[k], b = fit.corners_px[(k + 1) % 4];
     const double L = std::hypot(b.x - a.x, b.y - a.y);
     const double nx = (b.y - a.y) / L, ny = -(b.x - a.x) / L;  // outward
@@ -1020,23 +1028,24 @@ bool outside_colours(const Signal& sig, const SquareFit& fit, double& paper_leve
         double vr, vb;
         if (!er.sample(x, y, vr) || !eb.sample(x, y, vb)) continue;
         const double off = std::abs(ur * vb - ub * vr);
-        if (vr < kReddishMinE || off < kReddishOffE) continue;
+        if (std::abs(vr) < kReddishMinE || off < kReddishOffE) continue;
         smp[n] = vr, smp[n + 1] = vb, smp[n + 2] = off;
         n += 3;
         off_max = std::max(off_max, off);
         ++count[k];
       }
     }
+    colour[k] = {0, 0};
+    if (n == 0) continue;
+    any = true;
+    double m = 0;
+    for (std::size_t i = 0; i < n; i += 3) {
+      if (smp[i + 2] < 0.7 * off_max) continue;
+      colour[k][0] += smp[i], colour[k][1] += smp[i + 1], m += 1;
+    }
+    colour[k][0] /= m, colour[k][1] /= m;
   }
-  if (n == 0) return false;
-  reddish[0] = reddish[1] = 0;
-  double m = 0;
-  for (std::size_t i = 0; i < n; i += 3) {
-    if (smp[i + 2] < 0.7 * off_max) continue;
-    reddish[0] += smp[i], reddish[1] += smp[i + 1], m += 1;
-  }
-  reddish[0] /= m, reddish[1] /= m;
-  return true;
+  return any;
 }
 
 }  // namespace
@@ -1045,33 +1054,41 @@ template <class Signal>
 void relocate_reddish_sides(const Signal& sig, double window_px, const CameraIntrinsics* cam, RefineScratch& scratch,
                             SquareFit& fit, double step_px) {
   if (!has_mix(sig)) return;
-  double paper_e = 0, red[2] = {0, 0};
+  std::array<std::array<double, 2>, 4> colour{};
   std::array<int, 4> count{};
-  if (!outside_colours(sig, fit, paper_e, red, count)) return;
-  bool any = false;
-  for (const int c : count) any = any || c >= kReddishSamples;
-  if (!any) return;
-  // The chroma direction normal to the reddish colour's, signed so that the paper is positive.
+  if (!outside_colours(sig, fit, colour, count)) return;
   const auto er = mix_signal(sig, 1, 0), eb = mix_signal(sig, 0, 1);
   const double pr = er.at(fit.center_px.x, fit.center_px.y), pb = eb.at(fit.center_px.x, fit.center_px.y);
-  const double norm = std::hypot(red[0], red[1]);
-  double a = -red[1] / norm, b = red[0] / norm;
-  double paper_level = a * pr + b * pb;
-  if (paper_level < 0) a = -a, b = -b, paper_level = -paper_level;
-  // Paper and reddish part of about one hue (a red distractor beside it): nothing to null.
-  if (paper_level < kMinContrast + 5) return;
-  SquareFit g;
-  if (!refine_square(mix_signal(sig, a, b), fit.corners_px, window_px, cam, scratch, g, false, step_px)) return;
   std::array<Line, 4> lines = fit.lines;
   SquareFit out = fit;
+  std::array<bool, 4> done{};
+  bool moved = false;
+  // One refit per colour: each side beyond which that colour lies (within kSameColourCos) takes
+  // its line from the signal that nulls it.
   for (std::size_t k = 0; k < 4; ++k) {
-    if (count[k] < kReddishSamples) continue;
-    lines[k] = g.lines[k];
-    out.line_sigma_px[k] = g.line_sigma_px[k];
-    out.side_profiles[k] = g.side_profiles[k];
-    out.side_rms_px[k] = g.side_rms_px[k];
+    if (done[k] || count[k] < kReddishSamples) continue;
+    // The chroma direction normal to this colour's, signed so that the paper is positive.
+    const double norm = std::hypot(colour[k][0], colour[k][1]);
+    double a = -colour[k][1] / norm, b = colour[k][0] / norm;
+    double paper_level = a * pr + b * pb;
+    if (paper_level < 0) a = -a, b = -b, paper_level = -paper_level;
+    // Paper and material of about one hue (a red distractor beside it): nothing to null.
+    if (paper_level < kMinContrast + 5) continue;
+    SquareFit g;
+    if (!refine_square(mix_signal(sig, a, b), fit.corners_px, window_px, cam, scratch, g, false, step_px)) continue;
+    for (std::size_t j = k; j < 4; ++j) {
+      if (done[j] || count[j] < kReddishSamples) continue;
+      const double cj = (colour[j][0] * colour[k][0] + colour[j][1] * colour[k][1]) / (std::hypot(colour[j][0], colour[j][1]) * norm);
+      if (cj < kSameColourCos) continue;
+      done[j] = true;
+      lines[j] = g.lines[j];
+      out.line_sigma_px[j] = g.line_sigma_px[j];
+      out.side_profiles[j] = g.side_profiles[j];
+      out.side_rms_px[j] = g.side_rms_px[j];
+      moved = true;
+    }
   }
-  if (finish_geometry(lines, cam, out)) fit = out;
+  if (moved && finish_geometry(lines, cam, out)) fit = out;
 }
 
 template void relocate_reddish_sides<CrSignal>(const CrSignal&, double, const CameraIntrinsics*, RefineScratch&,

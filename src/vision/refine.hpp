@@ -74,10 +74,11 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
                    const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only = false,
                    double fine_step_px = 1.0);
 
-/// Sides with reddish material beyond them (orange, wood, pink: a second excess-red step right
-/// beyond the paper's) are located again on the chroma signal normal to that material's colour,
-/// on which it and grey are both zero (see refine.cpp). `fit` is an excess-red refinement of
-/// `sig`; unchanged where nothing reddish lies beyond a side or the paper would not stand out.
+/// Sides with coloured material beyond them (orange, wood, pink; a green or blue board behind a
+/// grey band: a second excess-red step right beyond the paper's) are located again on the chroma
+/// signal normal to that side's material colour, on which it and grey are both zero (see
+/// refine.cpp). `fit` is an excess-red refinement of `sig`; unchanged where nothing coloured
+/// lies beyond a side or the paper would not stand out.
 template <class Signal>
 void relocate_reddish_sides(const Signal& sig, double window_px, const CameraIntrinsics* cam, RefineScratch& scratch,
                             SquareFit& fit, double step_px);

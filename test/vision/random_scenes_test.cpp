@@ -204,14 +204,14 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
                 std::string(sim::condition_name(c)).c_str(), st.frames, st.found, st.false_landmarks, rms(st.corner_own),
                 rms(st.corner_q85), rms(st.corner_raw), quantile(st.corner_q85, 0.5), med, p95, mx, quantile(st.z, 0.99));
     // The effector's median error meets its bound in every condition (the hardest surroundings
-    // 0.124 mm when last measured).
+    // 0.112 mm when last measured).
     const bool light = c == SceneCondition::light_noise;
     if (n >= 20) {
       EXPECT_LE(med, light ? 0.08 : 0.15) << sim::condition_name(c);
     }
     // The uncompressed corner target (0.05 px) holds where nothing along a side is as red or as
-    // sharp as the landmark's edge: light noise 0.023, lens distortion 0.032, tilt 0.030, plane
-    // offset 0.023, distractors 0.012 px.
+    // sharp as the landmark's edge: light noise 0.023, lens distortion 0.033, tilt 0.029, plane
+    // offset 0.015, distractors 0.012 px.
     const bool raw_target = light || c == SceneCondition::distortion || c == SceneCondition::tilt ||
                             c == SceneCondition::plane_offset || c == SceneCondition::distractors;
     if (raw_target && n >= 20) {
@@ -240,11 +240,11 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   if (n >= 20 && !only) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
     EXPECT_GE(pooled.found, static_cast<int>(0.9 * pooled.frames));   // 281 of 304
-    EXPECT_LE(rms(pooled.corner_raw), 0.085);                          // 0.075 px
-    EXPECT_LE(rms(pooled.corner_q85), 0.19);                           // 0.169 px
-    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.085);                    // 0.073 mm
-    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.32);                    // 0.291 mm
-    EXPECT_LE(quantile(pooled.z, 0.99), 3.6);                          // 3.45
+    EXPECT_LE(rms(pooled.corner_raw), 0.078);                          // 0.068 px
+    EXPECT_LE(rms(pooled.corner_q85), 0.18);                           // 0.164 px
+    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.08);                     // 0.072 mm
+    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.31);                    // 0.285 mm
+    EXPECT_LE(quantile(pooled.z, 0.99), 3.1);                          // 2.85
   }
 }
 
