@@ -16,8 +16,10 @@
 #include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
 #include "cdpr/io/frame_pool.hpp"
+#include "cdpr/io/jpeg_write.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/robot/robot_model.hpp"
+#include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
 #include "cdpr/sim/sim_camera.hpp"
 #include "cdpr/vision/detector.hpp"
@@ -76,6 +78,41 @@ void BM_Stage_Detect_Tracking(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Stage_Detect_Tracking)->Unit(benchmark::kMillisecond);
+
+// What the user's view adds to the vision thread: one decimated copy of a 1920x1080 frame into
+// the image tap (runtime/image_tap.hpp), made at most lcm.image_rate_hz times a second, after
+// the frame's measurement is published. Compare with BM_Stage_Detect_Tracking above.
+void BM_Stage_ImageTap_Copy(benchmark::State& state) {
+  const Frames& f = frames();
+  io::MjpegDecoder dec;
+  io::FrameBuffer buf(1920, 1080);
+  (void)dec.decode(f.jpegs[0], buf);
+  runtime::ImageTap tap(5.0, 1920, 1080);
+  std::int64_t now_ns = 0;
+  for (auto _ : state) {
+    now_ns += 1'000'000'000;  // always due
+    if (!tap.offer(buf, now_ns)) state.SkipWithError("offer");
+  }
+}
+BENCHMARK(BM_Stage_ImageTap_Copy)->Unit(benchmark::kMicrosecond);
+
+// The image thread's work per CDPR_IMAGE message (off the frame path, at nice +10): the copy
+// encoded as a JPEG.
+void BM_Image_Encode(benchmark::State& state) {
+  const Frames& f = frames();
+  io::MjpegDecoder dec;
+  io::FrameBuffer buf(1920, 1080);
+  (void)dec.decode(f.jpegs[0], buf);
+  runtime::ImageTap tap(5.0, 1920, 1080);
+  (void)tap.offer(buf, 1);
+  const runtime::ImageCopy* copy = tap.take();
+  for (auto _ : state) {
+    auto jpeg = io::encode_jpeg_planes(copy->view(), 80);
+    if (!jpeg) state.SkipWithError("encode");
+    benchmark::DoNotOptimize(jpeg->data());
+  }
+}
+BENCHMARK(BM_Image_Encode)->Unit(benchmark::kMillisecond);
 
 // The controller at rest behind the link proxy (no link thread: its reports stay the initial
 // ones), fed a new measurement every tick.

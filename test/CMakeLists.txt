@@ -66,9 +66,12 @@ if(TARGET cdpr_uvc_tests)
   target_link_libraries(cdpr_uvc_tests PRIVATE cdpr_config cdpr_io CLI11::CLI11 nlohmann_json::nlohmann_json)
 endif()
 
-# config_docs_test reads config/default.yaml itself (the program under test reads it strictly).
+# config_docs_test reads config/default.yaml itself (the program under test reads it strictly);
+# view_model_test tests `cdpr view`'s model in-process, from its own source.
 if(TARGET cdpr_apps_tests)
-  target_link_libraries(cdpr_apps_tests PRIVATE yaml-cpp)
+  target_link_libraries(cdpr_apps_tests PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+  target_sources(cdpr_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr/view_model.cpp)
+  target_include_directories(cdpr_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr)
 endif()
 
 # The Debian package, built from this build tree and unpacked (test/package/check_package.sh;
