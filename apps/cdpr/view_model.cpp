@@ -12,7 +12,7 @@ constexpr double kStateHistory_s = 3.0;    // covers a frame's age when its dete
 constexpr std::size_t kDetections = 64;    // frames whose detection an image can be paired with
 constexpr std::size_t kImages = 4;
 constexpr std::size_t kCommands = 16;
-constexpr std::size_t kTrail = 300;        // 20 s at 15 frames per second
+constexpr std::size_t kTrail = 900;        // 60 s at 15 frames per second
 constexpr std::size_t kSamples = 2000;
 
 nlohmann::json xy(double x, double y) { return nlohmann::json::array({x, y}); }
@@ -138,8 +138,7 @@ void ViewModel::add_sample(const cdpr::landmarks_t& m) {
   if (!m.effector_valid || !state_) return;
   ViewSample s;
   s.t_s = us_to_s(m.frame_utime);
-  s.error_x_mm = m.effector.x_mm - plan->x_mm;
-  s.error_y_mm = m.effector.y_mm - plan->y_mm;
+  s.path_error_mm = distance_to_plan(states_, m.effector).value_or(0.0);
   s.correction_x_mm = state_->correction.x_mm;
   s.correction_y_mm = state_->correction.y_mm;
   samples_.push_back(s);
@@ -168,6 +167,19 @@ void ViewModel::on_command(const cdpr::command_t& m) {
 void ViewModel::count_malformed() {
   const std::lock_guard<std::mutex> lock(m_);
   ++malformed_;
+}
+
+std::optional<double> ViewModel::distance_to_plan(const std::deque<cdpr::state_t>& states, const cdpr::pose2_t& p) {
+  if (states.empty()) return std::nullopt;
+  double best = std::hypot(p.x_mm - states.front().planned.x_mm, p.y_mm - states.front().planned.y_mm);
+  for (std::size_t i = 1; i < states.size(); ++i) {
+    const cdpr::pose2_t& a = states[i - 1].planned;
+    const cdpr::pose2_t& b = states[i].planned;
+    const double dx = b.x_mm - a.x_mm, dy = b.y_mm - a.y_mm, len2 = dx * dx + dy * dy;
+    const double u = len2 > 0 ? std::clamp(((p.x_mm - a.x_mm) * dx + (p.y_mm - a.y_mm) * dy) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, std::hypot(p.x_mm - (a.x_mm + u * dx), p.y_mm - (a.y_mm + u * dy)));
+  }
+  return best;
 }
 
 std::optional<nlohmann::json> ViewModel::world_to_image(const cdpr::landmarks_t& m,
@@ -260,7 +272,7 @@ nlohmann::json ViewModel::snapshot(double now_s, std::uint64_t plot_since) const
   const std::uint64_t first = samples_end_ - samples_.size();
   for (std::uint64_t i = std::max(plot_since, first); i < samples_end_; ++i) {
     const ViewSample& v = samples_[static_cast<std::size_t>(i - first)];
-    plot.push_back({v.t_s, v.error_x_mm, v.error_y_mm, v.correction_x_mm, v.correction_y_mm});
+    plot.push_back({v.t_s, v.path_error_mm, v.correction_x_mm, v.correction_y_mm});
   }
   nlohmann::json latest = nullptr;
   if (!detections_.empty()) latest = landmarks_json(detections_.rbegin()->second);

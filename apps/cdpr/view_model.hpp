@@ -1,9 +1,10 @@
 // What `cdpr view` knows about the running daemon: the latest of its LCM messages (state,
 // health, landmarks, calibration, image, the commands sent to it), kept as they arrive and
 // turned into the JSON the page draws. The image is paired with the detection of the same frame
-// (frame_sequence), so the overlay is drawn over the picture it was measured on; the path error
-// is each frame's measured position minus the planned position at that frame's capture time
-// (the state's history, both on the daemon's clock).
+// (frame_sequence), so the overlay is drawn over the picture it was measured on. The path error
+// of a frame is the distance from its measured position to the planned path (the polyline of
+// the planned poses of the last seconds): the robot runs up to control.stream_lead_s behind the
+// plan, so "measured minus the plan at the frame's time" would mostly show that lag.
 // Threads: the on_* calls come from the LCM thread, the readers from the HTTP server's threads;
 // one mutex guards everything (nothing here is real-time).
 #pragma once
@@ -31,8 +32,8 @@ namespace cdpr::cli {
 
 /// One point of the page's plots: a frame's path error and the correction then, mm.
 struct ViewSample {
-  double t_s = 0;        ///< the frame's capture time, daemon clock
-  double error_x_mm = 0, error_y_mm = 0;
+  double t_s = 0;            ///< the frame's capture time, daemon clock
+  double path_error_mm = 0;  ///< distance from the measured position to the planned path
   double correction_x_mm = 0, correction_y_mm = 0;
 };
 
@@ -56,6 +57,9 @@ class ViewModel {
   /// The JPEG of frame `sequence` if it is among the last few images, else nullopt.
   std::optional<std::vector<std::uint8_t>> jpeg(std::int64_t sequence) const;
 
+  /// Distance from `p` to the polyline through the planned poses of `states` (to the one pose
+  /// when there is one; nullopt when there is none).
+  static std::optional<double> distance_to_plan(const std::deque<cdpr::state_t>& states, const cdpr::pose2_t& p);
   /// The similarity (px = a w + t, complex numbers: scale and rotation a, shift t) from world mm
   /// to image px through the fixed landmarks of `m` matched by name; nullopt with fewer than two.
   static std::optional<nlohmann::json> world_to_image(const cdpr::landmarks_t& m,

@@ -1,6 +1,6 @@
 // What `cdpr view` draws (apps/cdpr/view_model.hpp): the image paired with the detection of its
-// own frame, the world -> image similarity through the fixed landmarks, and the path error as
-// the measured position minus the plan at the frame's capture time.
+// own frame, the world -> image similarity through the fixed landmarks, the plan at the frame's
+// capture time, and the path error as the distance to the planned path.
 #include <gtest/gtest.h>
 
 #include "view_model.hpp"
@@ -82,12 +82,25 @@ TEST(ViewModel, AnImageIsPairedWithItsOwnFramesDetectionAndThePlanAtThatTime) {
   EXPECT_EQ(j["image"]["detection"]["frame_sequence"], 41);  // not the newer detection of 42
   EXPECT_NEAR(j["image"]["planned_mm"][0].get<double>(), 471.5, 1e-9);
   ASSERT_EQ(j["plot"].size(), 2u);
-  EXPECT_NEAR(j["plot"][0][1].get<double>(), 471.0 - 471.5, 1e-9);  // error x at frame 41
-  EXPECT_NEAR(j["plot"][1][1].get<double>(), 480.0 - 478.0, 1e-9);  // frame 42
-  EXPECT_NEAR(j["plot"][0][3].get<double>(), 0.25, 1e-12);         // the correction then
+  // On the planned line (y 450, x 470-480): no path error, however far behind the plan.
+  EXPECT_NEAR(j["plot"][0][1].get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(j["plot"][1][1].get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(j["plot"][0][2].get<double>(), 0.25, 1e-12);  // the correction then
   EXPECT_EQ(v.snapshot(0.0, 2)["plot"].size(), 0u);                 // nothing new after 2
   EXPECT_EQ(v.jpeg(41)->size(), 3u);
   EXPECT_FALSE(v.jpeg(42));
+}
+
+TEST(ViewModel, ThePathErrorIsTheDistanceToThePlannedPolyline) {
+  std::deque<cdpr::state_t> plan;
+  EXPECT_FALSE(ViewModel::distance_to_plan(plan, {0, 0}));
+  plan.push_back(state(0, 0, 0));
+  EXPECT_NEAR(*ViewModel::distance_to_plan(plan, {3, 4}), 5.0, 1e-12);  // at rest: to the pose
+  plan.push_back(state(10, 10, 0));
+  plan.push_back(state(20, 10, 10));
+  EXPECT_NEAR(*ViewModel::distance_to_plan(plan, {5, -2}), 2.0, 1e-12);   // across the first leg
+  EXPECT_NEAR(*ViewModel::distance_to_plan(plan, {12.5, 6}), 2.5, 1e-12); // across the second
+  EXPECT_NEAR(*ViewModel::distance_to_plan(plan, {13, 14}), 5.0, 1e-12);  // past the end
 }
 
 }  // namespace
