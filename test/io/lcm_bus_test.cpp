@@ -6,6 +6,7 @@
 #include <cdpr/command_t.hpp>
 #include <cdpr/calibration_t.hpp>
 #include <cdpr/health_t.hpp>
+#include <cdpr/image_t.hpp>
 #include <cdpr/landmarks_t.hpp>
 #include <cdpr/state_t.hpp>
 
@@ -202,6 +203,12 @@ TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
   c.effective_diameter_sigma_mm.resize(4);
   c.length_at_zero_steps_mm.resize(4);
   expect_count_checked(c, 4 * 56 + 8 + 4 + 4, "calibration_t");
+
+  cdpr::image_t im{};
+  im.step = 3;
+  im.size = 64;
+  im.jpeg.assign(64, 0xab);
+  expect_count_checked(im, 64, "image_t");  // the JPEG's bytes follow the count
 }
 
 TEST(LcmMessages, EmptyArraysAndLongValidArraysDecode) {
