@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <thread>
 
@@ -74,7 +76,10 @@ TEST(GrblReopen, UnpluggedAtRestComesBackWithItsPosition) {
   EXPECT_FALSE(r.link->clear_fault().has_value());
 
   ASSERT_TRUE(r.sim->replug(false).has_value());
+  const auto t0 = std::chrono::steady_clock::now();
   auto back = r.link->reopen();
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("[ measured ] reopen of a board at rest: %.3f s (0.3 s of it waiting for banners)\n", took_s);
   ASSERT_TRUE(back.has_value()) << back.error().message;
   EXPECT_FALSE(back->board_reset) << back->evidence;
   EXPECT_EQ(r.link->snapshot().reopens, 1u);
