@@ -31,7 +31,7 @@ ImageCopy ImageCopy::sized(int max_width_px, int max_height_px) {
   c.y.assign(bytes, 0);
   c.cb.assign(bytes, 128);
   c.cr.assign(bytes, 128);
-  c.jpeg.reserve(ImageTap::kMaxJpegBytes);
+  c.jpeg.assign(ImageTap::kMaxJpegBytes, 0);
   return c;
 }
 
@@ -67,8 +67,9 @@ bool ImageTap::offer(const io::FrameBuffer& frame, std::int64_t now_ns) {
   ImageCopy& c = copies_.write_slot();
   if (!frame.jpeg.empty()) {
     // Handed over as JPEG: the planes may hold only the tracking windows, the bytes the frame.
-    if (frame.jpeg.size() > c.jpeg.capacity()) return false;
-    c.jpeg.assign(frame.jpeg.begin(), frame.jpeg.end());
+    if (frame.jpeg.size() > c.jpeg.size()) return false;
+    std::copy(frame.jpeg.begin(), frame.jpeg.end(), c.jpeg.begin());
+    c.jpeg_size = frame.jpeg.size();
     c.is_jpeg = true;
   } else if (!c.copy_planes(frame.view())) {
     return false;

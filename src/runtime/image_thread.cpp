@@ -70,7 +70,8 @@ void Daemon::Impl::run_image() {
       continue;
     }
     if (copy->is_jpeg) {
-      if (!decoder.decode(copy->jpeg, decoded) || !from_jpeg.copy_planes(decoded.view())) continue;
+      const std::span<const std::uint8_t> bytes(copy->jpeg.data(), copy->jpeg_size);
+      if (!decoder.decode(bytes, decoded) || !from_jpeg.copy_planes(decoded.view())) continue;
       from_jpeg.capture_ns = copy->capture_ns;
       from_jpeg.sequence = copy->sequence;
       copy = &from_jpeg;

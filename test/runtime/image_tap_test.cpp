@@ -3,6 +3,8 @@
 // rate asked, with the frame's time and sequence.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "cdpr/runtime/image_tap.hpp"
 
 namespace cdpr::runtime {
@@ -61,7 +63,8 @@ TEST(ImageTap, AFrameHandedOverAsJpegIsCopiedAsItsBytes) {
   const ImageCopy* c = tap.take();
   ASSERT_NE(c, nullptr);
   EXPECT_TRUE(c->is_jpeg);
-  EXPECT_EQ(c->jpeg, f.jpeg);
+  ASSERT_EQ(c->jpeg_size, f.jpeg.size());
+  EXPECT_TRUE(std::equal(f.jpeg.begin(), f.jpeg.end(), c->jpeg.begin()));
   EXPECT_EQ(c->sequence, 7u);
   f.jpeg.clear();  // the next one holds its planes: copied as planes
   ASSERT_TRUE(tap.offer(f, 2'000'000'000));

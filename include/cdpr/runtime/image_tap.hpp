@@ -29,7 +29,10 @@ struct ImageCopy {
   /// A frame the source handed over as JPEG (the vision stage may have decoded only its
   /// tracking windows): its bytes, copied instead of the planes; the image thread decodes them.
   bool is_jpeg = false;
-  std::vector<std::uint8_t> jpeg;  ///< capacity reserved once (kMaxJpegBytes)
+  /// Sized once (kMaxJpegBytes; a copied vector keeps its size, not its capacity), the frame's
+  /// bytes in the first jpeg_size.
+  std::vector<std::uint8_t> jpeg;
+  std::size_t jpeg_size = 0;
 
   /// The copy as planes (valid while the copy is not overwritten; not for an `is_jpeg` copy).
   YCbCrView view() const;
@@ -45,7 +48,7 @@ class ImageTap {
   /// Copies are at most this wide (a frame is decimated by the smallest step that fits).
   static constexpr int kMaxWidthPx = 640;
   /// A JPEG frame larger than this is not copied (a 1080p webcam frame is 0.1-0.5 MB).
-  static constexpr std::size_t kMaxJpegBytes = 4u << 20;
+  static constexpr std::size_t kMaxJpegBytes = 2u << 20;
   /// `rate_hz` > 0: copies per second at most; frames up to max_width_px x max_height_px.
   ImageTap(double rate_hz, int max_width_px, int max_height_px);
 
