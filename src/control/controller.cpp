@@ -627,6 +627,16 @@ void Controller::homing_measured(const Eigen::Vector2d& mean, double sigma, bool
     status_.mode = Mode::holding;
     if (!homing) homing_.reset();
     finish(true, "");
+  } else if (hs == HomingState::failed && !homing && homing_->out_of_iterations()) {
+    // A goto arrived and was measured; its end point is only not as close as asked: it ends
+    // where it is, and says how far off (the errors are in the ack).
+    char why[160];
+    std::snprintf(why, sizeof why, "goto: the end point is %.3f mm off after %d measurements at rest (tolerance %.3f mm)",
+                  homing_->iteration(homing_->iterations() - 1).error_mm, homing_->iterations(),
+                  cfg_.servo.homing_tolerance_mm);
+    status_.mode = Mode::holding;
+    homing_.reset();
+    finish(true, why);
   } else if (hs == HomingState::failed) {
     status_.mode = Mode::holding;
     const std::string why(homing_->failure());

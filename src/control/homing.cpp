@@ -45,6 +45,7 @@ HomingState Homing::update(const Eigen::Vector2d& measured_mm, double sigma_mm) 
   if (count_ >= std::min(cfg_.homing_max_iterations, kMaxIterations)) {
     state_ = HomingState::failed;
     failure_ = "the camera-measured error stayed above servo.homing_tolerance_mm for servo.homing_max_iterations measurements";
+    out_of_iterations_ = true;
     return state_;
   }
   Eigen::Vector2d step = map_.partialPivLu().solve(target_mm_ - measured_mm);

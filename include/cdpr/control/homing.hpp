@@ -47,9 +47,12 @@ class Homing {
   double last_error_mm() const { return count_ > 0 ? history_[static_cast<std::size_t>(count_ - 1)].error_mm : -1.0; }
   /// Why homing failed (static text); empty otherwise.
   std::string_view failure() const { return failure_; }
+  /// Failed only because the error stayed above the tolerance for every measurement allowed.
+  bool out_of_iterations() const { return out_of_iterations_; }
 
  private:
   ServoConfig cfg_;
+  bool out_of_iterations_ = false;
   Eigen::Vector2d target_mm_;
   Eigen::Vector2d command_mm_;
   Eigen::Matrix2d map_ = Eigen::Matrix2d::Identity();  ///< d measured / d commanded
