@@ -152,6 +152,31 @@ TEST(Controller, GotoEndsOnItsTargetAsTheCameraSeesIt) {
   }
 }
 
+// A goto whose end-point check cannot get within tolerance (here: a tolerance below the camera's
+// noise) still arrived: it ends successfully, where it is, and says how far off; homing, whose
+// whole job is the tolerance, fails instead.
+TEST(Controller, GotoThatUsesUpItsEndPointChecksEndsWithItsResidual) {
+  Rig rig(false);
+  rig.cfg.servo.homing_tolerance_mm = 1e-6;
+  rig.cfg.servo.homing_max_iterations = 2;
+  rig.ctl = std::make_unique<Controller>(controller_options(rig.cfg), rig.nominal, rig.board);
+  for (int i = 0; i < 50; ++i) rig.step();
+  ASSERT_TRUE(rig.send(1, "home").accepted);
+  ASSERT_TRUE(rig.run_until_finished(1));
+  EXPECT_FALSE(rig.ctl->status().finished_ok);
+  EXPECT_NE(rig.ctl->status().finished_reason.find("homing failed"), std::string::npos) << rig.ctl->status().finished_reason;
+
+  ASSERT_TRUE(rig.send(2, "goto", {650, 560}).accepted);
+  ASSERT_TRUE(rig.run_until_finished(2)) << rig.ctl->status().finished_reason;
+  const ControllerStatus& s = rig.ctl->status();
+  EXPECT_TRUE(s.finished_ok) << s.finished_reason;
+  EXPECT_EQ(s.mode, Mode::holding);
+  EXPECT_EQ(s.homing.iterations, 2);
+  EXPECT_NE(s.finished_reason.find("after 2 measurements at rest"), std::string::npos) << s.finished_reason;
+  EXPECT_LT((rig.true_pose() - Eigen::Vector2d(650, 560)).norm(), 0.3) << "it still ends near its target";
+  std::printf("[ measured ] %s\n", s.finished_reason.c_str());
+}
+
 TEST(Controller, VisualCorrectionShrinksPathError) {
   auto path_error = [](bool camera) {
     Rig rig(false);
