@@ -1,6 +1,8 @@
 // Command sending, ack matching, waiting and recording (see the header).
 #include "cdpr/io/command_client.hpp"
 
+#include "cdpr/core/atomic_file.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -84,6 +86,18 @@ void append_num(std::string& out, double v, const char* fmt) {
   if (n > 0) out.append(buf, static_cast<std::size_t>(std::min(n, static_cast<int>(sizeof buf) - 1)));
 }
 
+// An x,y pair of a record row, or two empty fields when the row has none.
+// 1e-4 mm: far below what the camera resolves, so the file never limits the error figures.
+void append_pair(std::string& out, bool valid, double x, double y) {
+  if (!valid) {
+    out += ',';
+    return;
+  }
+  append_num(out, x, "%.4f");
+  out += ',';
+  append_num(out, y, "%.4f");
+}
+
 }  // namespace
 
 std::string format_record_csv(std::span<const RecordRow> rows) {
@@ -94,47 +108,21 @@ std::string format_record_csv(std::span<const RecordRow> rows) {
     out += ',';
     append_num(out, r.frame_t_s, "%.6f");
     out += r.measured_valid ? ",1," : ",0,";
-    if (r.measured_valid) {
-      // 1e-4 mm: far below what the camera resolves, so the file never limits the error figures.
-      append_num(out, r.x_mm, "%.4f");
-      out += ',';
-      append_num(out, r.y_mm, "%.4f");
-      out += ',';
-      append_num(out, r.sigma_x_mm, "%.4f");
-      out += ',';
-      append_num(out, r.sigma_y_mm, "%.4f");
-    } else {
-      out += ",,,";
-    }
+    append_pair(out, r.measured_valid, r.x_mm, r.y_mm);
     out += ',';
-    if (r.planned_valid) {
-      append_num(out, r.planned_x_mm, "%.4f");
-      out += ',';
-      append_num(out, r.planned_y_mm, "%.4f");
-    } else {
-      out += ',';
-    }
+    append_pair(out, r.measured_valid, r.sigma_x_mm, r.sigma_y_mm);
     out += ',';
-    if (r.true_valid) {
-      append_num(out, r.true_x_mm, "%.4f");
-      out += ',';
-      append_num(out, r.true_y_mm, "%.4f");
-    } else {
-      out += ',';
-    }
+    append_pair(out, r.planned_valid, r.planned_x_mm, r.planned_y_mm);
+    out += ',';
+    append_pair(out, r.true_valid, r.true_x_mm, r.true_y_mm);
     out += '\n';
   }
   return out;
 }
 
 Result<void> write_record_csv(const std::string& file, std::span<const RecordRow> rows) {
-  const std::string text = format_record_csv(rows);
-  std::ofstream f(file, std::ios::binary | std::ios::trunc);
-  if (!f) return fail("cannot write " + file + ": " + std::strerror(errno));
-  f << text;
-  f.flush();
-  if (!f) return fail("cannot write " + file + ": " + std::strerror(errno));
-  return {};
+  // Atomically: an interrupted recording never leaves half a CSV under the name asked for.
+  return write_file_atomically(file, format_record_csv(rows));
 }
 
 namespace {
