@@ -20,6 +20,8 @@ constexpr char kReset = 0x18;
 constexpr char kJogCancel = static_cast<char>(0x85);
 constexpr double kWriteTimeoutS = 0.5;
 constexpr double kBootloaderS = 2.5;
+// How long start-up listens for a status before its reset (a running board answers `?` at once).
+constexpr double kMotionProbeS = 0.25;
 constexpr int kStartupAttempts = 3;
 // Host queue and in-flight capacities (the config caps them further).
 constexpr std::size_t kPendingCapacity = 1024;
@@ -66,8 +68,9 @@ Result<void> GrblLink::startup() {
   } end_of_startup{in_startup_};
   port_.flush_input();
   snap_.state = LinkState::idle;
-  expect_welcome_ = true;
   in_startup_ = true;
+  hold_if_moving();
+  expect_welcome_ = true;
   if (auto w = write_realtime(kReset); !w) return w;
   const double timeout = board_.response_timeout_s;
   // Boards with an auto-reset on open (Arduino-style DTR) sit in their bootloader for up to ~2 s
@@ -123,6 +126,32 @@ Result<void> GrblLink::startup() {
   }
   update_snapshot();
   return {};
+}
+
+// A board still running buffered lines (the daemon restarted moments after a crash) would take
+// the start-up reset as a reset in motion (ALARM:3) and lose its position: it is held first, and
+// the reset lands at rest. A board that does not answer at once (booting, in its bootloader) is
+// not moving; the reset and its welcome are the real check.
+void GrblLink::hold_if_moving() {
+  struct EndOfProbe {
+    bool& flag;
+    ~EndOfProbe() { flag = false; }
+  } end_of_probe{probing_};
+  probing_ = true;
+  expect_welcome_ = false;
+  const std::uint64_t before = snap_.stats.status_reports;
+  const double probe_s = std::min(kMotionProbeS, 0.5 * board_.response_timeout_s);
+  const double start = now_s();
+  next_poll_s_ = 0;
+  (void)wait_for([&] { return snap_.stats.status_reports > before || now_s() - start > probe_s; }, probe_s + 0.1);
+  first_unanswered_poll_s_ = -1;
+  if (snap_.stats.status_reports == before || !snap_.board_moving) return;
+  info_.held_motion_on_startup = true;
+  begin_stop_sequence();
+  // The stop sequence resets the board once the hold has completed; start-up's own reset follows.
+  (void)wait_for([&] { return stop_phase_ != StopPhase::hold_sent; }, 3 * board_.response_timeout_s);
+  stop_phase_ = StopPhase::none;
+  first_unanswered_poll_s_ = -1;
 }
 
 Result<std::vector<std::string>> GrblLink::settled_command(std::string_view line, double timeout_s) {
@@ -328,6 +357,9 @@ void GrblLink::handle_alarm(int code) {
   snap_.board_alarm = true;
   // An alarm has stopped motion and (on grbl) reset the board's buffers: nothing more will be acked.
   pending_.clear();
+  // Lines from before this start-up (an alarm the board has shown since) are the reset's to clear.
+  if (probing_) return;
+  if (in_startup_ && code == 3) info_.reset_in_motion_on_startup = true;
   if (expect_welcome_) {
     // We reset the board: an alarm now is ALARM:3 from that reset (emergency stop, start-up while
     // it ran) or a stale one from before; the status tells the alarm state. Only at the end of a

@@ -66,8 +66,15 @@ std::string start_note(Daemon::Impl& d) {
   const control::LinkSnapshot& s = d.link->snapshot();
   bool at_zero = true;
   for (double v : s.reported_axis_mm) at_zero = at_zero && v == 0.0;
-  if (d.link->info().started_in_alarm && at_zero) return "board found after a reset (in alarm at position 0): not homed";
-  return "board found: position adopted, " + board_pose_text(*d.model, s);
+  const io::GrblBoardInfo& info = d.link->info();
+  if (info.started_in_alarm && at_zero) return "board found after a reset (in alarm at position 0): not homed";
+  if (info.reset_in_motion_on_startup) {
+    return "board was reset while it moved (ALARM:3): its position may be off, adopted, " +
+           board_pose_text(*d.model, s) + "; home before trusting it";
+  }
+  const char* how = info.held_motion_on_startup ? "board found still moving: held to rest, position adopted, "
+                                                : "board found: position adopted, ";
+  return how + board_pose_text(*d.model, s);
 }
 
 }  // namespace

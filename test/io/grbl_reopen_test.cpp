@@ -160,6 +160,37 @@ TEST(GrblReopen, UnpluggedMidPathBoardIsStoppedWithoutAlarmAndKeepsItsPosition) 
   for (int i = 0; i < kCables; ++i) EXPECT_NEAR(r.link->snapshot().reported_axis_mm[i], truth[i], 1e-3);
 }
 
+// The daemon restarted moments after a crash: the board still runs the lines it was sent. A
+// reset in motion would be ALARM:3 and a lost position; start-up holds it to rest first.
+TEST(GrblReopen, ConnectingToABoardStillRunningItsLinesHoldsItBeforeTheReset) {
+  ReopenRig r = make_reopen_rig("still_running");
+  ASSERT_NE(r.link, nullptr);
+  ASSERT_TRUE(r.link->queue_move({20, -20, 20, -20}, 600).has_value());  // about 3 s at 10 mm/min
+  ASSERT_TRUE(r.link->wait_for([&] { return std::abs(r.sim->position_mm()[0]) > 1.0; }, 3.0).has_value());
+  r.link.reset();  // the daemon is gone; the board runs on
+  ASSERT_TRUE(r.sim->moving());
+  auto link = io::GrblLink::connect(r.cfg.board, r.cfg.control);
+  ASSERT_TRUE(link.has_value()) << link.error().message;
+  EXPECT_TRUE((*link)->info().held_motion_on_startup);
+  EXPECT_FALSE((*link)->info().reset_in_motion_on_startup);
+  EXPECT_FALSE((*link)->info().started_in_alarm);
+  EXPECT_FALSE(r.sim->moving());
+  EXPECT_EQ(r.sim->state_name(), "Idle");  // no ALARM:3
+  ASSERT_TRUE((*link)->query_status().has_value());
+  const sim::SimAxes truth = r.sim->position_mm();
+  EXPECT_GT(std::abs(truth[0]), 1.0) << "it had moved before the hold";
+  EXPECT_LT(std::abs(truth[0]), 19.9) << "and was stopped before the end of its line";
+  for (int i = 0; i < kCables; ++i) EXPECT_NEAR((*link)->snapshot().reported_axis_mm[i], truth[i], 1e-3);
+}
+
+// At rest nothing is held: the start-up is the plain one.
+TEST(GrblReopen, ConnectingToABoardAtRestHoldsNothing) {
+  ReopenRig r = make_reopen_rig("at_rest_start");
+  ASSERT_NE(r.link, nullptr);
+  EXPECT_FALSE(r.link->info().held_motion_on_startup);
+  EXPECT_FALSE(r.link->info().reset_in_motion_on_startup);
+}
+
 TEST(GrblReopen, GarbageOnTheReturningPortIsAFailureNotAHang) {
   ReopenRig r = make_reopen_rig("garbage");
   ASSERT_NE(r.link, nullptr);

@@ -45,6 +45,10 @@ struct GrblBoardInfo {
   std::string rx_buffer_source;          ///< "config", "[OPT:]" or "classic default"
   int axes = 0;                          ///< coordinates in the status report
   bool started_in_alarm = false;
+  /// It was still running buffered lines when start-up found it: held to rest before the reset.
+  bool held_motion_on_startup = false;
+  /// It reported ALARM:3 (reset while in motion) during start-up: its position may be lost.
+  bool reset_in_motion_on_startup = false;
 };
 
 /// What GrblLink::reopen() found on the board.
@@ -120,6 +124,7 @@ class GrblLink final : public control::MotionLink {
   void update_snapshot();
   Result<void> push_line(std::string_view line, bool wait_idle);
   Result<std::vector<std::string>> command_raw(std::string_view line, double timeout_s);
+  void hold_if_moving();  ///< start-up, before its reset
   /// command() after the banners stopped (bring-up): a reset that flushed the line is retried.
   Result<std::vector<std::string>> settled_command(std::string_view line, double timeout_s);
   // A board still booting when the soft reset went out prints its boot banner first and the
@@ -155,6 +160,7 @@ class GrblLink final : public control::MotionLink {
   std::uint64_t status_count_at_stop_ = 0;
   // Protocol state.
   bool expect_welcome_ = false;   ///< we reset the board; its welcome line is due
+  bool probing_ = false;          ///< start-up's look at the board before its reset
   bool in_startup_ = false;       ///< connect(): bring-up, where any number of banners is fine
   std::uint64_t banners_ = 0;     ///< welcome lines seen (a reset flushes whatever was pending)
   double last_banner_s_ = -1;     ///< when the latest one came
