@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -26,13 +27,22 @@ void raise_priority(int priority) {
   }
 }
 
+// How long a `clear` may hold the control thread waiting for the link thread: long enough for
+// the board's reset and welcome, but never as long as the watchdog's feed period (the shipped
+// unit's WatchdogSec=2s is fed every second while the control loop ticks). A link thread busy
+// reopening a port answers later; the clear is refused as busy and can be sent again.
+double clear_wait_s(double response_timeout_s) {
+  constexpr double kMaxClearWaitS = 0.75;
+  return std::min(response_timeout_s + 1.0, kMaxClearWaitS);
+}
+
 }  // namespace
 
 // control thread
 void Daemon::Impl::run_control() {
   name_this_thread("cdpr-control");
   raise_priority(options.realtime_priority);
-  LinkProxy proxy(link_channel, cfg.board.response_timeout_s + 1.0);
+  LinkProxy proxy(link_channel, clear_wait_s(cfg.board.response_timeout_s));
   // The controller starts from the board's reported position: wait for the link's first report.
   for (int i = 0; i < 2000 && !proxy.snapshot().position_valid && !stop_control.load(); ++i) {
     proxy.poll();

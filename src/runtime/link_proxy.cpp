@@ -96,7 +96,7 @@ Result<void> LinkProxy::clear_fault() {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  return fail("link thread did not answer the clear-fault request");
+  return fail("link thread did not answer the clear-fault request in time (busy reopening the board's port?): send clear again");
 }
 
 int LinkService::service_once() {
