@@ -132,6 +132,7 @@ nlohmann::json health_json(const cdpr::health_t& h, double age_s) {
           {"threads", threads},
           {"camera_status", h.camera_status},
           {"link_status", h.link_status},
+          {"drift_status", h.drift_status},
           {"camera_reopens", h.camera_reopens},
           {"link_reconnects", h.link_reconnects},
           {"frames_lost", h.frames_lost},

@@ -14,6 +14,7 @@
 #include <cdpr/state_t.hpp>
 
 #include "cdpr/io/lcm_channels.hpp"
+#include "cdpr/runtime/drift_stage.hpp"
 #include "daemon_impl.hpp"
 
 namespace cdpr::runtime {
@@ -254,6 +255,7 @@ class Telemetry {
         latency_.state_published(state_.frame_generation, state_.frame_used_ns, io::monotonic_now_ns());
       }
       publish_sim_truth();
+      drift_.on_state(state_, static_cast<double>(state_.utime) * 1e-6);
     }
     while (p_.landmarks.try_pop(lm_)) {
       fill(landmarks_msg_, lm_);
@@ -263,7 +265,18 @@ class Telemetry {
       cdpr::calibration_t m = to_message(cal_);
       (void)publish_message(*d_.bus, io::kCalibrationChannel, m, scratch_);
       if (m.applied) applied_cal_ = std::move(m);
+      if (cal_.applied) watch_drift_of(cal_);
     }
+  }
+
+  /// A calibration applied (or loaded at start) is what the drift monitor watches; the nominal
+  /// geometry is not: before a calibration the model error is the calibration's job.
+  void watch_drift_of(const CalibrationSample& c) {
+    if (c.source == "nominal") return;
+    DrivesConfig drives = c.drives;
+    drives.length_at_zero_steps_mm = c.length_at_zero_steps_mm;
+    auto model = RobotModel::create(c.robot, drives);
+    if (model) drift_.on_calibration(*model, c.source);
   }
 
   /// On the simulator, where the robot really is, beside every state (read now, so the client
@@ -313,6 +326,7 @@ class Telemetry {
     h.thread_count = static_cast<std::int32_t>(h.threads.size());
     h.camera_status = d_.camera_text.get();
     h.link_status = d_.link_status.get();
+    h.drift_status = drift_.status();
     h.camera_reopens = static_cast<std::int64_t>(camera_.reopens);
     h.frames_lost = static_cast<std::int64_t>(camera_.frames_lost);
     h.link_reconnects = static_cast<std::int64_t>(d_.link_reopens.load(std::memory_order_relaxed));
@@ -343,6 +357,7 @@ class Telemetry {
   LandmarksSample lm_;
   AckSample ack_;
   CalibrationSample cal_;
+  DriftStage drift_;
   std::optional<cdpr::calibration_t> applied_cal_;
 };
 

@@ -193,8 +193,10 @@ TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
   h.threads[0].name = "control";
   h.camera_status = "ok";
   h.link_status = "ok";
-  // ... camera_reopens, link_reconnects; latency_frames, 15 stage figures, 6 more, frames_partial
-  expect_count_checked(h, (4 + 8 + 40) + (4 + 3) + (4 + 3) + 16 + 4 + 15 * 8 + 6 * 8 + 8, "health_t");
+  h.drift_status = "fine";
+  // ... camera_reopens, link_reconnects; latency_frames, 15 stage figures, 6 more, frames_partial,
+  // drift_status
+  expect_count_checked(h, (4 + 8 + 40) + (4 + 3) + (4 + 3) + 16 + 4 + 15 * 8 + 6 * 8 + 8 + (4 + 5), "health_t");
 
   cdpr::calibration_t c{};
   c.source = "calibrated";

@@ -1,0 +1,69 @@
+// The daemon's drift stage: observations only at rest with fresh frames, off before a
+// calibration, and a jump seen when the camera is bumped.
+#include <gtest/gtest.h>
+
+#include "cdpr/config/config.hpp"
+#include "cdpr/runtime/drift_stage.hpp"
+
+namespace cdpr::runtime {
+namespace {
+
+struct Stream {
+  RobotModel model = *RobotModel::create(load_config(CDPR_SOURCE_DIR "/config/default.yaml").robot,
+                                         load_config(CDPR_SOURCE_DIR "/config/default.yaml").drives);
+  double t = 0;
+  std::uint64_t frame = 0;
+
+  /// States at 200 Hz for `seconds` at `pose`, frames at 15 Hz, the camera off by `bump`.
+  void run(DriftStage& stage, const Eigen::Vector2d& pose, double seconds, control::Mode mode,
+           const Eigen::Vector2d& bump = {0, 0}) {
+    StateSample s;
+    s.mode = mode;
+    const MotorSteps steps = model.steps_for_pose(pose);
+    for (int i = 0; i < kCables; ++i) {
+      s.reported_steps[static_cast<std::size_t>(i)] = steps[static_cast<std::size_t>(i)];
+      s.target_steps[static_cast<std::size_t>(i)] = steps[static_cast<std::size_t>(i)];
+    }
+    s.reported_valid = true;
+    s.measured_valid = true;
+    s.measured_sigma_mm = {0.02, 0.02};
+    for (double end = t + seconds; t < end; t += 0.005) {
+      frame = static_cast<std::uint64_t>(t * 15.0);
+      s.frame_generation = frame;
+      s.measured_mm = pose + bump;
+      stage.on_state(s, t);
+    }
+  }
+};
+
+TEST(DriftStage, IsOffUntilACalibrationAndThenWatchesOnlyAtRest) {
+  Stream st;
+  DriftStage stage;
+  st.run(stage, {470, 450}, 5, control::Mode::holding);
+  EXPECT_EQ(stage.status(), "off: not calibrated");
+  EXPECT_EQ(stage.observations(), 0);
+  stage.on_calibration(st.model, "calibration.yaml");
+  st.run(stage, {470, 450}, 5, control::Mode::moving);
+  EXPECT_EQ(stage.observations(), 0) << "nothing while a command moves the robot";
+  st.run(stage, {470, 450}, 10.0, control::Mode::holding);
+  // Settles 0.5 s, then at most one observation per 0.5 s.
+  EXPECT_GE(stage.observations(), 17);
+  EXPECT_LE(stage.observations(), 20);
+  EXPECT_EQ(stage.status().substr(0, 4), "fine") << stage.status();
+}
+
+TEST(DriftStage, ABumpedCameraIsAJump) {
+  Stream st;
+  DriftStage stage;
+  stage.on_calibration(st.model, "calibration.yaml");
+  const Eigen::Vector2d poses[] = {{400, 380}, {560, 420}, {470, 560}, {380, 500}, {520, 330}};
+  for (int k = 0; k < 60; ++k) st.run(stage, poses[k % 5], 3.0, control::Mode::holding);
+  ASSERT_TRUE(stage.report().has_value());
+  EXPECT_EQ(stage.report()->verdict, calib::DriftVerdict::fine) << stage.status();
+  for (int k = 0; k < 20; ++k) st.run(stage, poses[k % 5], 3.0, control::Mode::holding, {1.5, 0.5});
+  EXPECT_EQ(stage.report()->verdict, calib::DriftVerdict::jump) << stage.status();
+  EXPECT_NE(stage.status().find("camera_mm"), std::string::npos) << stage.status();
+}
+
+}  // namespace
+}  // namespace cdpr::runtime
