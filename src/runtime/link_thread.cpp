@@ -3,6 +3,7 @@
 // reopened here with back-off (board.reopen); the fault stays latched (motion never resumes by
 // itself) and the text says what came back: the board with its position, or a reset board.
 #include <cstdio>
+#include <utility>
 
 #include "cdpr/core/clock.hpp"
 #include "cdpr/io/grbl_link.hpp"
@@ -55,6 +56,7 @@ class LinkReopener {
       return true;
     }
     if (now_s < next_s_) return true;
+    attempted_ = true;
     auto r = link_.reopen();
     if (!r) {
       schedule(monotonic_now_s(), r.error().message);
@@ -69,6 +71,8 @@ class LinkReopener {
     d_.link_reopens.store(link_.snapshot().reopens, std::memory_order_relaxed);
     return false;
   }
+  /// True once after a step that made a reopen attempt (a blocking open and handshake).
+  bool take_attempted() { return std::exchange(attempted_, false); }
   /// What the last reopen found (until the board is lost again), else "".
   const std::string& note() const { return note_; }
   void set_note(std::string n) { note_ = std::move(n); }
@@ -88,6 +92,7 @@ class LinkReopener {
   io::GrblLink& link_;
   io::Backoff backoff_;
   double next_s_ = -1;
+  bool attempted_ = false;
   std::string why_;
   std::string note_;
 };
@@ -120,7 +125,10 @@ void Daemon::Impl::run_link() {
     } else if (lost) {
       last_state = LinkState::disconnected;
     }
-    link_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9);
+    // A reopen attempt is not a loop step: the board was gone, so nothing else was due, and its
+    // open and handshake take far longer than the 1 ms period (counted, every unplug would read
+    // as missed deadlines). Its outcome is in link_status and link_reconnects.
+    if (!reopener.take_attempted()) link_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9);
   }
 }
 
