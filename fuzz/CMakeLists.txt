@@ -3,6 +3,8 @@
 #     -DCDPR_BUILD_TESTS=OFF -DCDPR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
 #   cmake --build build-fuzz --target fuzz_image -j2
 #   build-fuzz/fuzz/fuzz_config fuzz/corpus/config -max_total_time=60
+#   (fuzz_grbl, fuzz_lcm_command, fuzz_csv, fuzz_mjpeg alike: new inputs to a scratch directory
+#   first, then the corpus fuzz/corpus/<name without fuzz_>)
 #   nice build-fuzz/fuzz/fuzz_image -max_total_time=1800 -rss_limit_mb=4096 -dict=fuzz/image.dict \
 #     /tmp/image-corpus fuzz/corpus/image   (new inputs go to the first, scratch directory)
 # With CDPR_BUILD_FUZZ every library is built with coverage and ASan+UBSan (top-level
@@ -16,6 +18,25 @@ foreach(src ${targets})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+# The parsers' own sources are built into the grbl and MJPEG targets (as for fuzz_image), so they
+# need no layer above core; the LCM command and CSV targets link the layers their source
+# includes (the command parser is in control, the readers in calib, control and io).
+if(TARGET fuzz_grbl)
+  target_sources(fuzz_grbl PRIVATE ${PROJECT_SOURCE_DIR}/src/io/grbl_protocol.cpp)
+endif()
+if(TARGET fuzz_mjpeg)
+  foreach(f mjpeg_decoder mjpeg_windows jpeg_planes frame_pool)
+    target_sources(fuzz_mjpeg PRIVATE ${PROJECT_SOURCE_DIR}/src/io/${f}.cpp)
+  endforeach()
+  target_include_directories(fuzz_mjpeg PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
+  target_link_libraries(fuzz_mjpeg PRIVATE turbojpeg jpeg)
+endif()
+foreach(name fuzz_lcm_command fuzz_csv)
+  if(TARGET ${name})
+    cdpr_link_included_layers(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+    target_link_libraries(${name} PRIVATE cdpr_lcm_types)  # the message types, in io's headers
+  endif()
+endforeach()
 if(TARGET fuzz_config)
   target_link_libraries(fuzz_config PRIVATE cdpr_config)  # the whole file's reader
 endif()
@@ -23,10 +44,10 @@ endif()
 # The image target builds the io sources that read image files into itself, so the fuzz build
 # needs only core, robot and vision (not the serial, LCM and grbl parts of io and their layers).
 if(TARGET fuzz_image)
-  foreach(f image_file jpeg_planes mjpeg_decoder frame_pool frame_files yuv)
+  foreach(f image_file jpeg_planes mjpeg_decoder mjpeg_windows frame_pool frame_files yuv)
     target_sources(fuzz_image PRIVATE ${PROJECT_SOURCE_DIR}/src/io/${f}.cpp)
   endforeach()
   find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
-  target_link_libraries(fuzz_image PRIVATE cdpr_vision turbojpeg ${OpenCV_LIBS})
+  target_link_libraries(fuzz_image PRIVATE cdpr_vision turbojpeg jpeg ${OpenCV_LIBS})
   target_include_directories(fuzz_image SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()

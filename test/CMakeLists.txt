@@ -43,7 +43,7 @@ foreach(dir ${test_dirs})
       add_dependencies(${exe} cdpr-servod)
     endif()
   endif()
-  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${layer})
 endforeach()
 
 # The emulated UVC webcam (test/support/fake_uvc): its system-call wrappers are linked whole
@@ -97,4 +97,9 @@ foreach(src ${fuzz_targets})
   target_compile_definitions(replay_${name} PRIVATE
     CDPR_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/fuzz/corpus/${corpus}" CDPR_FUZZ_NAME="${name}")
   gtest_discover_tests(replay_${name} TEST_PREFIX "${name}." DISCOVERY_TIMEOUT 60)
+endforeach()
+foreach(name replay_fuzz_lcm_command replay_fuzz_csv)  # the message types, in io's headers
+  if(TARGET ${name})
+    target_link_libraries(${name} PRIVATE cdpr_lcm_types)
+  endif()
 endforeach()
