@@ -29,7 +29,7 @@ CtlResult ctl(const std::string& url, const std::string& args) {
 }
 
 bool wait_for_daemon(const std::string& url, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s * test_time_scale());
   while (std::chrono::steady_clock::now() < end) {
     if (run(cdpr_exe() + " ctl --lcm-url '" + url + "' --timeout-s 1 status").exit_code == 0) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(200));

@@ -17,6 +17,7 @@
 #include <cdpr/state_t.hpp>
 
 #include "cdpr/io/lcm_bus.hpp"
+#include "run_program.hpp"
 
 namespace cdpr::test {
 
@@ -45,7 +46,7 @@ struct Listener {
   }
   template <class Pred>
   bool wait_until(Pred pred, double timeout_s) {
-    const double end = now_s() + timeout_s;
+    const double end = now_s() + timeout_s * test_time_scale();
     while (now_s() < end) {
       (void)bus->handle(0.05);
       if (pred()) return true;

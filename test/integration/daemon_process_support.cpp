@@ -11,6 +11,8 @@
 #include <sstream>
 #include <thread>
 
+#include "run_program.hpp"
+
 extern char** environ;
 
 namespace cdpr::test {
@@ -66,7 +68,7 @@ void ChildProcess::signal(int sig) {
 }
 
 std::optional<int> ChildProcess::wait(double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s * test_time_scale());
   while (running() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   return status_;
 }
