@@ -153,6 +153,9 @@ bool read_i32(std::span<const std::uint8_t> d, std::size_t at, std::int32_t& out
   return true;
 }
 
+// Every string is walked, not only those before the first array: the generated decoders check a
+// string length only against what is left, so a negative one passes, and INT32_MIN then wraps to
+// a 2 GB copy out of the packet (found by fuzzing the daemon's command decode: the text field).
 // Walks an encoded message field by field (the layouts of lcm/*.lcm: hash first, nested types
 // inline without their hash, strings as i32 length including the NUL, booleans one byte).
 // Running out of data is not this check's business (decode() reports truncation): the walk
@@ -219,7 +222,8 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
   if (type_name == "command_t") {
     w.skip(16);  // utime, id
     w.string();  // name
-    w.count(8);  // args
+    w.skip(8 * w.count(8));  // args
+    w.string();  // text
   } else if (type_name == "command_ack_t") {
     w.skip(24);  // utime, instance_id, id
     w.string();  // name
@@ -237,10 +241,18 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
     w.skip(24);  // utime, frame_utime, frame_sequence
     w.string();  // mode
     w.skip(8);   // vision_time_s
-    w.count(kLandmarkMin);
+    for (std::size_t i = w.count(kLandmarkMin); i > 0 && w.ok(); --i) {
+      w.string();                 // landmark_t.name
+      w.skip(kLandmarkMin - 5);   // size_mm, center_px, corners_px
+    }
   } else if (type_name == "health_t") {
     w.skip(10 * 8);  // utime, instance_id ... frames_lost ... latency_max_s
-    w.count(kThreadHealthMin);
+    for (std::size_t i = w.count(kThreadHealthMin); i > 0 && w.ok(); --i) {
+      w.string();                    // thread_health_t.name
+      w.skip(kThreadHealthMin - 5);  // loop_mean_s ... overruns
+    }
+    w.string();  // camera_status
+    w.string();  // link_status
   } else if (type_name == "image_t") {
     w.skip(4 * 8 + 5 * 4);  // utime, instance_id, frame_utime, frame_sequence, sizes, step
     w.count(1);             // jpeg

@@ -163,6 +163,33 @@ void expect_count_checked(const Msg& good_msg, std::size_t count_from_end, const
   }
 }
 
+// Found by fuzzing the daemon's command decode: the generated decoders check a string length only
+// against what is left, so INT32_MIN passed and wrapped to a 2 GB copy out of the packet. Every
+// string of the received types is checked, also those after an array.
+TEST(LcmMessages, NegativeStringLengthsAfterAnArrayAreErrors) {
+  cdpr::command_t cmd{1, 2, "path", 2, {1.0, 2.0}, "f.csv"};
+  const auto c = encode(cmd);
+  for (std::uint32_t bad : {0x80000000u, 0xffffffffu, 0u}) {
+    auto r = decode_message<cdpr::command_t>(with_i32(c, c.size() - 4 - 6, bad));  // text
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("string length"), std::string::npos) << r.error().message;
+  }
+  cdpr::landmarks_t lm{};
+  lm.mode = "track";
+  lm.count = 1;
+  lm.landmarks.resize(1);
+  lm.landmarks[0].name = "effector";
+  const auto l = encode(lm);
+  EXPECT_FALSE(decode_message<cdpr::landmarks_t>(with_i32(l, 8 + 24 + 4 + 6 + 8 + 4, 0x80000000u)));  // its name
+  cdpr::health_t h{};
+  h.thread_count = 1;
+  h.threads.resize(1);
+  h.threads[0].name = "control";
+  const auto e = encode(h);
+  EXPECT_FALSE(decode_message<cdpr::health_t>(with_i32(e, 8 + 80 + 4, 0x80000000u)));  // the thread's name
+  EXPECT_FALSE(decode_message<cdpr::health_t>(with_i32(e, 8 + 80 + 4 + 4 + 8 + 40, 0x80000000u)));  // camera_status
+}
+
 TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
   cdpr::command_ack_t ack{5, 0x5eed, 6, "home", true, true, true, "", 3, {0.5, 0.2, 0.05}};
   expect_count_checked(ack, 3 * 8, "command_ack_t");

@@ -107,7 +107,7 @@ Result<Msg> decode_message(std::span<const std::uint8_t> data) {
                   static_cast<unsigned long long>(fingerprint), static_cast<unsigned long long>(Msg::getHash()));
     return fail("LCM " + type + ": wrong message type (" + hex + "; another type or another version on this channel)");
   }
-  if (!lcm_detail::counts_plausible(type, data)) return fail("LCM " + type + ": malformed message (bad array count)");
+  if (!lcm_detail::counts_plausible(type, data)) return fail("LCM " + type + ": malformed message (bad array count or string length)");
   Msg msg;
   int n = -1;
   try {
