@@ -1,4 +1,6 @@
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "cdpr/control/controller.hpp"
 #include "cdpr/control/path.hpp"
@@ -38,6 +40,26 @@ constexpr CommandSpec kCommands[] = {
     {"clear", CommandKind::clear, 0, 0, false, "clear"},
     {"calibrate", CommandKind::calibrate, 0, 1, false, "calibrate [POSES]"},
 };
+
+// An unknown name as the refusal shows it: untrusted input of any size and any bytes, so at most
+// 64 of them, and every byte that is not printable ASCII as \xNN (a newline or NUL in it must
+// not break the one-line reason, the daemon's log line or the client's terminal).
+std::string echoed_name(std::string_view name) {
+  constexpr std::size_t kEchoMax = 64;
+  std::string shown;
+  for (const char c : name.substr(0, kEchoMax)) {
+    const auto b = static_cast<unsigned char>(c);
+    if (b >= 0x20 && b < 0x7f) {
+      shown += c;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", b);
+      shown += hex;
+    }
+  }
+  if (name.size() > kEchoMax) shown += "... (" + std::to_string(name.size()) + " bytes)";
+  return shown;
+}
 }  // namespace
 
 const char* to_string(CommandKind k) {
@@ -74,11 +96,7 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
     c.text = std::string(text);
     return c;
   }
-  // Echo at most 64 characters: a name is untrusted input and may be any size.
-  constexpr std::size_t kEchoMax = 64;
-  const std::string shown = name.size() <= kEchoMax ? std::string(name)
-                                                    : std::string(name.substr(0, kEchoMax)) + "... (" +
-                                                          std::to_string(name.size()) + " bytes)";
+  const std::string shown = echoed_name(name);
   return fail("malformed command: unknown command '" + shown +
               "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate)");
 }

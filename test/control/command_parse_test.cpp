@@ -23,5 +23,16 @@ TEST(CommandParse, UnknownNameIsEchoedAtMost64Characters) {
   EXPECT_NE(short_name.error().message.find("unknown command 'dance'"), std::string::npos);
 }
 
+// Found by fuzzing the daemon's command path: a name with a newline or NUL in it made the refusal
+// (the ack's reason, the daemon's log line) more than one line.
+TEST(CommandParse, UnknownNameShowsControlAndNonAsciiBytesEscaped) {
+  auto r = parse_command(1, std::string("go\nto\0\x7f\xc3", 8), {}, "");
+  ASSERT_FALSE(r);
+  const std::string& m = r.error().message;
+  EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  EXPECT_EQ(m.find('\0'), std::string::npos) << m;
+  EXPECT_NE(m.find("unknown command 'go\\x0ato\\x00\\x7f\\xc3'"), std::string::npos) << m;
+}
+
 }  // namespace
 }  // namespace cdpr::control
