@@ -112,6 +112,9 @@ servo:
   # simulator: landing error 5.4 mm RMS / 11.9 mm max before, about 0.03 / 0.06 mm after.
   calibration_slack_mm: 20
   calibration_pull_mm: 5
+  # The moves into and out of those states at half the cable speed limit (the simulated plant
+  # does not swing; on a real robot the measurement after a move waits until frames agree).
+  calibration_cable_speed_mm_s: 75
 
 board:
   # The grbl 1.1 motion board (grbl, grblHAL, FluidNC) on a serial port: cdpr board, the daemon.

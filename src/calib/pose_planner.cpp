@@ -171,4 +171,45 @@ Result<std::vector<Eigen::Vector2d>> plan_calibration_poses(const RobotModel& mo
   return out;
 }
 
+double travel_mm(const Eigen::Vector2d& from, const std::vector<Eigen::Vector2d>& poses, const Eigen::Vector2d& to) {
+  double d = 0;
+  Eigen::Vector2d at = from;
+  for (const auto& p : poses) {
+    d += (p - at).norm();
+    at = p;
+  }
+  return d + (to - at).norm();
+}
+
+std::vector<Eigen::Vector2d> order_for_travel(std::vector<Eigen::Vector2d> poses, const Eigen::Vector2d& from,
+                                              const Eigen::Vector2d& to) {
+  Eigen::Vector2d at = from;
+  for (std::size_t i = 0; i < poses.size(); ++i) {  // nearest neighbour
+    std::size_t best = i;
+    for (std::size_t j = i + 1; j < poses.size(); ++j) {
+      if ((poses[j] - at).squaredNorm() < (poses[best] - at).squaredNorm()) best = j;
+    }
+    std::swap(poses[i], poses[best]);
+    at = poses[i];
+  }
+  // 2-opt on the open tour with fixed ends: stop k of the tour is `from` (k = 0), pose k - 1,
+  // or `to` (k = n + 1); reversing poses i..j replaces edges (i-1, i) and (j, j+1).
+  const std::size_t n = poses.size();
+  const auto stop = [&](std::size_t k) -> const Eigen::Vector2d& { return k == 0 ? from : k > n ? to : poses[k - 1]; };
+  for (bool improved = true; improved;) {
+    improved = false;
+    for (std::size_t i = 1; i + 1 <= n; ++i) {
+      for (std::size_t j = i + 1; j <= n; ++j) {
+        const double before = (stop(i) - stop(i - 1)).norm() + (stop(j + 1) - stop(j)).norm();
+        const double after = (stop(j) - stop(i - 1)).norm() + (stop(j + 1) - stop(i)).norm();
+        if (after < before - 1e-9) {
+          std::reverse(poses.begin() + static_cast<std::ptrdiff_t>(i - 1), poses.begin() + static_cast<std::ptrdiff_t>(j));
+          improved = true;
+        }
+      }
+    }
+  }
+  return poses;
+}
+
 }  // namespace cdpr::calib

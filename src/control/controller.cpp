@@ -26,20 +26,6 @@ std::string refusal(const ControllerCommand& cmd, const std::string& why) {
 }
 
 
-// The planner picks poses for what they tell the fit, not in an order to drive them: visiting
-// them nearest-first from where the robot is cuts the travel (and the calibration time) without
-// changing the set.
-void order_for_travel(std::vector<Eigen::Vector2d>& poses, Eigen::Vector2d from) {
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    std::size_t best = i;
-    for (std::size_t j = i + 1; j < poses.size(); ++j) {
-      if ((poses[j] - from).squaredNorm() < (poses[best] - from).squaredNorm()) best = j;
-    }
-    std::swap(poses[i], poses[best]);
-    from = poses[i];
-  }
-}
-
 }  // namespace
 
 Controller::Controller(const ControllerOptions& cfg, RobotModel model, MotionLink& link, std::string calibration_out,
@@ -50,8 +36,11 @@ Controller::Controller(const ControllerOptions& cfg, RobotModel model, MotionLin
       loop_(link, cfg.control),
       servo_(cfg.servo),
       calibration_out_(std::move(calibration_out)),
-      samples_out_(std::move(samples_out)) {
+      samples_out_(std::move(samples_out)),
+      rest_(cfg.servo.settle_tolerance_sigma, cfg.servo.measurement_sigma_mm, kMinRestFrames,
+            cfg.servo.frames_per_measurement) {
   for (int i = 0; i < kCables; ++i) board_steps_per_mm_[static_cast<std::size_t>(i)] = model_.steps_per_mm(i);
+  job_motion_ = cfg_.motion;
   status_.commanded_mm = model_.home_mm();
   status_.planned_mm = status_.commanded_mm;
   status_.commanded_steps = model_.steps_for_pose(status_.commanded_mm);
@@ -104,6 +93,12 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
   CommandAck ack{cmd.id, false, {}};
   if (auto ok = check_can_move(); !ok) {
     ack.reason = ok.error().message;
+    return ack;
+  }
+  if (const auto v = command_speed_mm_s(cmd); v && *v > cfg_.motion.max_speed_mm_s) {
+    char why[96];
+    std::snprintf(why, sizeof why, "speed %g mm/s exceeds motion.max_speed_mm_s (%g)", *v, cfg_.motion.max_speed_mm_s);
+    ack.reason = refusal(cmd, why);
     return ack;
   }
   const bool will_servo = cmd.kind != CommandKind::home && cmd.kind != CommandKind::calibrate &&
@@ -191,8 +186,7 @@ Result<Path> Controller::plan_command(const ControllerCommand& cmd, const Eigen:
       const int count = cmd.args.empty() ? cfg_.servo.calibration_poses : static_cast<int>(cmd.args[0]);
       auto poses = calib::plan_calibration_poses(model_, cfg_.calibration, count, false);
       if (!poses) return fail("cannot plan calibration poses: " + poses.error().message);
-      calibration_poses_ = std::move(*poses);
-      order_for_travel(calibration_poses_, from);
+      calibration_poses_ = calib::order_for_travel(std::move(*poses), from, model_.home_mm());
       samples_.clear();
       calibration_state_ = 0;
       calibration_returning_ = false;
@@ -210,6 +204,8 @@ Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& pat
   // The visual correction runs during paths when the camera is delivering; homing and
   // calibration measure at rest instead (calibration must record the uncorrected steps).
   servo_during_move_ = will_servo;
+  job_motion_ = cfg_.motion;
+  if (const auto v = command_speed_mm_s(cmd)) job_motion_.max_speed_mm_s = *v;
   // The job's state is set before the first move starts: a zero-length move ends at once.
   const Mode previous = status_.mode;
   status_.mode = mode;
@@ -235,7 +231,7 @@ Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& pat
 }
 
 Result<void> Controller::start_move(const Path& path, double now_s) {
-  auto traj = Trajectory::plan(model_, cfg_.motion, path);
+  auto traj = Trajectory::plan(model_, job_motion_, path);
   if (!traj) return fail(traj.error().message);
   raw_move_ = false;
   trajectory_.emplace(std::move(*traj));
@@ -288,8 +284,11 @@ Result<void> Controller::start_cable_move(const MotorSteps& target, double now_s
   const std::array<double, kCables> from = link_.snapshot().reported_axis_mm;
   double d2 = 0;
   for (std::size_t k = 0; k < kCables; ++k) d2 += (seg.axis_mm[k] - from[k]) * (seg.axis_mm[k] - from[k]);
-  // A quarter of the cable speed limit: the platform swings when a cable goes slack or taut.
-  const double speed = std::max(1.0, 0.25 * cfg_.motion.max_cable_speed_mm_s);
+  // By default a quarter of the cable speed limit: the platform swings when a cable goes slack
+  // or taut (the measurement after it waits until the frames agree).
+  const double configured = cfg_.servo.calibration_cable_speed_mm_s;
+  const double speed = std::max(1.0, configured > 0 ? std::min(configured, cfg_.motion.max_cable_speed_mm_s)
+                                                    : 0.25 * cfg_.motion.max_cable_speed_mm_s);
   seg.duration_s = std::max(0.05, std::sqrt(d2) / speed);
   seg.end_time_s = seg.duration_s;
   seg.feed_mm_min = std::max(1.0, std::sqrt(d2) / seg.duration_s * 60.0);
@@ -572,15 +571,27 @@ void Controller::begin_measurement(double now_s) {
   sigma_sum_ = 0;
   measure_count_ = 0;
   last_generation_ = status_.measurement_generation;
+  rest_from_s_ = now_s;
+  rest_.reset();
 }
 
 bool Controller::collect_measurement(const EffectorMeasurement& m, double now_s, Eigen::Vector2d& mean, double& sigma) {
   if (phase_ == Phase::settling && now_s >= settle_until_s_) phase_ = Phase::measuring;
-  if (phase_ != Phase::measuring || m.generation == last_generation_) return false;
+  if (m.generation == last_generation_) return false;
   last_generation_ = m.generation;
-  if (!m.found || m.frame_time_s < settle_until_s_) return false;  // only frames taken at rest
+  if (!m.found) return false;
+  const double frame_sigma = 0.5 * (m.sigma_mm.x() + m.sigma_mm.y());
+  // Settle detection: frames taken since the move ended count as soon as they agree within
+  // their noise, and only as many as the wanted precision needs.
+  if (cfg_.servo.settle_tolerance_sigma > 0 && m.frame_time_s >= rest_from_s_ && rest_.add(m.pose_mm, frame_sigma)) {
+    mean = rest_.mean();
+    sigma = rest_.sigma();
+    return true;
+  }
+  // The fixed wait (and the fallback when frames keep disagreeing): frames taken after settle_s.
+  if (phase_ != Phase::measuring || m.frame_time_s < settle_until_s_) return false;
   measure_sum_ += m.pose_mm;
-  sigma_sum_ += 0.5 * (m.sigma_mm.x() + m.sigma_mm.y());
+  sigma_sum_ += frame_sigma;
   ++measure_count_;
   if (measure_count_ < cfg_.servo.frames_per_measurement) return false;
   mean = measure_sum_ / measure_count_;

@@ -14,9 +14,12 @@ void parse_servo_section(YamlMap& m, ServoConfig& out) {
   m.read("max_correction_mm", out.max_correction_mm, Range{0.0, 1000});
   m.read("lost_timeout_s", out.lost_timeout_s, Range{0.01, 3600});
   m.read("settle_s", out.settle_s, Range{0.0, 60});
+  m.read("settle_tolerance_sigma", out.settle_tolerance_sigma, Range{0.0, 100});
+  m.read("measurement_sigma_mm", out.measurement_sigma_mm, Range{0.0, 10});
   m.read("calibration_poses", out.calibration_poses, Range{4, 1000});
   m.read("calibration_slack_mm", out.calibration_slack_mm, Range{0, 500});
   m.read("calibration_pull_mm", out.calibration_pull_mm, Range{0, 100});
+  m.read("calibration_cable_speed_mm_s", out.calibration_cable_speed_mm_s, Range{0, 10000});
   m.finish();
 }
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <random>
 
 #include <chrono>
@@ -111,6 +112,25 @@ Landing circle_landing(const sim::SimRobot& sim, const RobotModel& model, const 
   return out;
 }
 
+// How far a fit is from the simulator's hidden true geometry.
+struct TruthErrors {
+  double anchor_mm = INFINITY;  ///< largest anchor distance
+  double drum_mm = INFINITY;    ///< largest winding diameter difference
+};
+
+TruthErrors truth_errors(const sim::SimRobot& sim, const std::optional<calib::GeometryCalibration>& fit) {
+  TruthErrors out;
+  if (!fit || !fit->drives.effective_diameter_mm) return out;
+  out.anchor_mm = out.drum_mm = 0;
+  const RobotModel& t = sim.truth();
+  for (std::size_t i = 0; i < 4; ++i) {
+    out.anchor_mm = std::max(out.anchor_mm, (fit->robot.anchors_mm[i] - t.robot().anchors_mm[i]).norm());
+    out.drum_mm = std::max(out.drum_mm, std::abs((*fit->drives.effective_diameter_mm)[i] -
+                                                 (*t.drives().effective_diameter_mm)[i]));
+  }
+  return out;
+}
+
 struct InLoopResult {
   bool ok = false;
   bool applied = false;
@@ -119,16 +139,21 @@ struct InLoopResult {
   int homing_iterations = 0;
   double homing_error_mm = 0;
   double wall_s = 0;
+  TruthErrors truth;      ///< the fit against the simulator's hidden geometry
+  double calibrate_s = 0;  ///< simulated time the calibrate command took
 };
 
-InLoopResult calibrate_in_loop(const Config& cfg, std::uint32_t seed, bool expect_applied = true) {
+InLoopResult calibrate_in_loop(const Config& cfg, std::uint32_t seed, bool expect_applied = true, int poses = 0) {
   InLoopResult out;
   const auto wall0 = std::chrono::steady_clock::now();
   SimRig rig(cfg, seed);
   for (int i = 0; i < 50; ++i) rig.step();  // camera warms up
-  EXPECT_TRUE(rig.send(1, "calibrate").accepted);
+  const double t0 = rig.now;
+  EXPECT_TRUE((poses > 0 ? rig.send(1, "calibrate", {double(poses)}) : rig.send(1, "calibrate")).accepted);
   EXPECT_TRUE(rig.run_until_finished(1, 1200));
+  out.calibrate_s = rig.now - t0;
   const ControllerStatus& s = rig.ctl->status();
+  out.truth = truth_errors(rig.sim, rig.ctl->last_calibration());
   if (expect_applied) {
     EXPECT_TRUE(s.finished_ok) << s.finished_reason;
   }
@@ -172,11 +197,13 @@ InLoopResult calibrate_in_loop(const Config& cfg, std::uint32_t seed, bool expec
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::printf("[ measured ] seed %u: landing over a 7x7 grid (x 200-740, y 200-700) RMS/max: nominal %.3f/%.3f mm, "
               "calibrated %.3f/%.3f mm; circle 470 450 50 open loop: nominal %.3f/%.3f, calibrated %.3f/%.3f mm; "
-              "homing afterwards %d iterations, true error %.3f mm; wall %.1f s (fit %s, its landing %.3f/%.3f)\n",
+              "homing afterwards %d iterations, true error %.3f mm; wall %.1f s (fit %s, its landing %.3f/%.3f); "
+              "calibrate took %.1f s (simulated), anchors within %.3f mm and drums within %.4f mm of the truth\n",
               seed, out.nominal.rms_mm, out.nominal.max_mm, out.calibrated.rms_mm, out.calibrated.max_mm,
               out.circle_nominal.rms_mm, out.circle_nominal.max_mm, out.circle_calibrated.rms_mm,
               out.circle_calibrated.max_mm, out.homing_iterations, out.homing_error_mm, out.wall_s,
-              out.applied ? "applied" : "not applied", out.fitted.rms_mm, out.fitted.max_mm);
+              out.applied ? "applied" : "not applied", out.fitted.rms_mm, out.fitted.max_mm, out.calibrate_s,
+              out.truth.anchor_mm, out.truth.drum_mm);
   return out;
 }
 
@@ -198,6 +225,8 @@ TEST(ControllerSimPlant, CalibrationInTheLoopMeetsTheIssueBounds) {
   const InLoopResult r = calibrate_in_loop(sim_config(), 11);
   EXPECT_TRUE(r.ok);
   EXPECT_GT(r.nominal.max_mm, 2.0);  // the problem is real
+  EXPECT_LE(r.truth.anchor_mm, 0.3);
+  EXPECT_LE(r.truth.drum_mm, 0.01);
   EXPECT_LE(r.calibrated.max_mm, 0.3);
   EXPECT_LE(r.circle_calibrated.max_mm, 0.3);
   EXPECT_LE(r.homing_iterations, 3);
@@ -208,9 +237,30 @@ TEST(ControllerSimPlant, AnotherTruthAndCameraSeedAreNotLucky) {
   const InLoopResult r = calibrate_in_loop(other_truth(sim_config()), 5);
   EXPECT_TRUE(r.ok);
   EXPECT_GT(r.nominal.max_mm, 2.0);
+  EXPECT_LE(r.truth.anchor_mm, 0.3);
+  EXPECT_LE(r.truth.drum_mm, 0.01);
   EXPECT_LE(r.calibrated.max_mm, 0.3);
   EXPECT_LE(r.circle_calibrated.max_mm, 0.3);
   EXPECT_LE(r.homing_iterations, 3);
+}
+
+// Fewer poses take less time; how close to the truth the fit stays with the count (two hidden
+// truths, two camera seeds each). Printed, not asserted: the default count is asserted above.
+TEST(ControllerSimPlant, AccuracyAgainstTheTruthByPoseCount) {
+  for (int n : {12, 15, 20, 24, 30}) {
+    TruthErrors worst{0, 0};
+    double time_s = 0;
+    for (const Config& c : {sim_config(), other_truth(sim_config())}) {
+      for (std::uint32_t seed : {11u, 5u}) {
+        const InLoopResult r = calibrate_in_loop(c, seed, false, n);
+        worst.anchor_mm = std::max(worst.anchor_mm, r.applied ? r.truth.anchor_mm : INFINITY);
+        worst.drum_mm = std::max(worst.drum_mm, r.applied ? r.truth.drum_mm : INFINITY);
+        time_s = std::max(time_s, r.calibrate_s);
+      }
+    }
+    std::printf("[ measured ] %d poses: worst anchor %.3f mm, worst drum %.4f mm from the truth, calibrate up to %.1f s (simulated)\n",
+                n, worst.anchor_mm, worst.drum_mm, time_s);
+  }
 }
 
 // The fit assumes 500 N/mm; the plant's cables are twice as stiff or 40 % softer. The stiffness

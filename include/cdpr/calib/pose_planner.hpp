@@ -32,4 +32,14 @@ std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double gri
 Result<std::vector<Eigen::Vector2d>> plan_calibration_poses(const RobotModel& model, const CalibrationConfig& cal,
                                                             int count, bool steps_only);
 
+/// Length of the polyline from -> poses... -> to, mm.
+double travel_mm(const Eigen::Vector2d& from, const std::vector<Eigen::Vector2d>& poses, const Eigen::Vector2d& to);
+
+/// The same poses in a visiting order with short travel from `from` through all of them to
+/// `to`: nearest neighbour first, then 2-opt (reversing a stretch of the order while that
+/// shortens it). The planner picks poses for what they tell the fit, not in an order to drive
+/// them; the set is unchanged.
+std::vector<Eigen::Vector2d> order_for_travel(std::vector<Eigen::Vector2d> poses, const Eigen::Vector2d& from,
+                                              const Eigen::Vector2d& to);
+
 }  // namespace cdpr::calib

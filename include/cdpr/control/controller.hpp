@@ -8,8 +8,10 @@
 //
 // Commands are validated when submitted (wrong mode, outside the workspace, malformed: refused
 // with a reason, nothing moves); a motion command plans its whole path first, so an infeasible
-// path is refused as a whole. Homing and calibration wait for the robot to settle after every
-// move and average servo.frames_per_measurement frames captured after that.
+// path is refused as a whole. Homing and calibration measure at rest after every move: frames
+// taken since the move ended count once they agree within their noise (settle detection,
+// servo.settle_tolerance_sigma), as many as servo.measurement_sigma_mm needs, at most
+// servo.frames_per_measurement; frames after servo.settle_s count in any case.
 //
 // Threads: every method on the control thread. tick() does not allocate while streaming or
 // measuring; submit() plans (allocates).
@@ -32,6 +34,7 @@
 #include "cdpr/control/motion_link.hpp"
 #include "cdpr/control/motion_loop.hpp"
 #include "cdpr/control/motion_options.hpp"
+#include "cdpr/control/rest_measurement.hpp"
 #include "cdpr/control/servo_options.hpp"
 #include "cdpr/control/trajectory.hpp"
 #include "cdpr/control/visual_servo.hpp"
@@ -48,7 +51,9 @@ const char* to_string(CommandKind k);
 struct ControllerCommand {
   std::int64_t id = 0;
   CommandKind kind = CommandKind::stop;
-  std::vector<double> args;  ///< goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | calibrate [N]
+  /// goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | path | calibrate [N];
+  /// every motion command but calibrate may end with a SPEED, mm/s (command_speed_mm_s()).
+  std::vector<double> args;
   std::string text;          ///< path: the polyline CSV file
   /// path: the polyline read from `text` by load_path_points() (off the control thread), or
   /// why it could not be read.
@@ -60,6 +65,10 @@ struct ControllerCommand {
 /// a malformed one (unknown name, wrong argument count, non-finite numbers) is an Error.
 Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, std::span<const double> args,
                                         std::string_view text);
+
+/// The speed a motion command asks for (its optional last number), mm/s; none: the configured
+/// motion.max_speed_mm_s. Larger than that is refused when submitted.
+std::optional<double> command_speed_mm_s(const ControllerCommand& cmd);
 
 /// A path command's file into cmd.points (or cmd.points_error); other commands are left alone.
 /// File I/O: the caller's thread (the daemon's telemetry thread), never the control thread.
@@ -191,6 +200,8 @@ class Controller {
   /// The path a motion command asks for, planned from `from` (calibrate: to its first pose).
   Result<Path> plan_command(const ControllerCommand& cmd, const Eigen::Vector2d& from);
   Result<void> start_job(const ControllerCommand& cmd, const Path& path, bool will_servo, double now_s);
+  /// Plans `path` at the job's speed (the command's SPEED, else motion.max_speed_mm_s) and
+  /// starts streaming it.
   Result<void> start_move(const Path& path, double now_s);
   /// One straight move in cable space to `target` (calibration's hanging and pulled states, which
   /// are no pose of the model), at a gentle cable speed; ends in after_move() like a path.
@@ -243,10 +254,14 @@ class Controller {
   std::vector<CableSegment> segments_;       ///< corrected copy streamed to the board
   std::vector<Eigen::Vector2d> applied_correction_;
   bool servo_during_move_ = false;
+  MotionConfig job_motion_;  ///< motion limits of the current job (its speed)
   double move_start_s_ = 0;
   std::array<double, kCables> start_axis_mm_{};
 
   // Measuring after a move.
+  static constexpr int kMinRestFrames = 3;  ///< fewest agreeing frames that say "at rest"
+  RestMeasurement rest_;
+  double rest_from_s_ = 0;  ///< frames captured from then on may count (the move had ended)
   double settle_until_s_ = 0;
   double measure_deadline_s_ = 0;
   std::uint64_t last_generation_ = 0;

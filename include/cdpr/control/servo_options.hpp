@@ -22,8 +22,15 @@ struct ServoConfig {
   double max_correction_mm = 25.0;
   /// Landmarks lost for longer than this while moving is a fault, s.
   double lost_timeout_s = 1.0;
-  /// Wait after a move ends before frames count for a measurement (cable vibration), s.
+  /// Frames taken after this wait count for a measurement in any case (cable vibration), s.
   double settle_s = 0.3;
+  /// Settle detection: frames taken since the move ended count before settle_s once each lies
+  /// within this many of its own sigmas of their mean (the robot has stopped); 0 = off (the
+  /// fixed wait only).
+  double settle_tolerance_sigma = 3.0;
+  /// With settle detection: a measurement ends when its mean's 1-sigma (frame sigma / sqrt(n))
+  /// is at most this, with at least 3 frames and at most frames_per_measurement, mm.
+  double measurement_sigma_mm = 0.015;
   /// Poses visited by the `calibrate` command (calib/pose_planner.hpp).
   int calibration_poses = 30;
   /// > 0: at every calibration pose the `calibrate` command also pays the lower cables (anchors
@@ -34,6 +41,9 @@ struct ServoConfig {
   /// With calibration_slack_mm: each pose's second sample has the lower cables wound in by this
   /// much beyond the model (taut, so the fit sees them), mm; 0 = at the model's lengths.
   double calibration_pull_mm = 0;
+  /// Cable speed of the moves into and out of those states, mm/s (at most
+  /// motion.max_cable_speed_mm_s); 0 = a quarter of motion.max_cable_speed_mm_s.
+  double calibration_cable_speed_mm_s = 0;
 };
 
 void parse_servo_section(YamlMap& m, ServoConfig& out);
