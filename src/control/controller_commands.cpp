@@ -28,17 +28,25 @@ struct CommandSpec {
 };
 constexpr CommandSpec kCommands[] = {
     {"home", CommandKind::home, 0, 0, false, "home"},
-    {"goto", CommandKind::go_to, 2, 2, false, "goto X Y"},
-    {"line", CommandKind::line, 4, 4, false, "line X1 Y1 X2 Y2"},
-    {"circle", CommandKind::circle, 3, 3, false, "circle CX CY RADIUS"},
-    {"square", CommandKind::square, 3, 3, false, "square CX CY SIDE"},
-    {"path", CommandKind::path, 0, 0, true, "path FILE.csv"},
+    {"goto", CommandKind::go_to, 2, 3, false, "goto X Y [SPEED]"},
+    {"line", CommandKind::line, 4, 5, false, "line X1 Y1 X2 Y2 [SPEED]"},
+    {"circle", CommandKind::circle, 3, 4, false, "circle CX CY RADIUS [SPEED]"},
+    {"square", CommandKind::square, 3, 4, false, "square CX CY SIDE [SPEED]"},
+    {"path", CommandKind::path, 0, 1, true, "path FILE.csv [SPEED]"},
     {"stop", CommandKind::stop, 0, 0, false, "stop"},
     {"estop", CommandKind::estop, 0, 0, false, "estop"},
     {"clear", CommandKind::clear, 0, 0, false, "clear"},
     {"calibrate", CommandKind::calibrate, 0, 1, false, "calibrate [POSES]"},
 };
 }  // namespace
+
+std::optional<double> command_speed_mm_s(const ControllerCommand& cmd) {
+  for (const auto& spec : kCommands) {
+    if (spec.kind != cmd.kind || spec.kind == CommandKind::calibrate) continue;
+    if (static_cast<int>(cmd.args.size()) == spec.max_args && spec.max_args > spec.min_args) return cmd.args.back();
+  }
+  return std::nullopt;
+}
 
 const char* to_string(CommandKind k) {
   for (const auto& c : kCommands) {
@@ -66,6 +74,9 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
     }
     if (spec.kind == CommandKind::calibrate && n == 1 && (args[0] < 4 || args[0] != std::floor(args[0]))) {
       return fail("malformed command: calibrate POSES must be a whole number of at least 4");
+    }
+    if (spec.kind != CommandKind::calibrate && n == spec.max_args && n > spec.min_args && !(args[n - 1] > 0)) {
+      return fail("malformed command: " + std::string(name) + " SPEED must be greater than 0 mm/s");
     }
     ControllerCommand c;
     c.id = id;
