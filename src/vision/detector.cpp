@@ -191,19 +191,43 @@ struct LandmarkDetector::Impl {
     SquareFit first;
     // Full frame: every chroma column or row (2 px on 4:2:0 planes, 1 px on BGR).
     const double chroma_step = fine_only ? kChromaTrackStepPx : 1.0 / std::min(sig.gsx(), sig.gsy());
-    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only, chroma_step)) {
+    // One side without a clean excess-red edge (material or a shadow right beyond it) may still be
+    // measured on the chroma that nulls that material or on luma; if neither does, the square
+    // is not measured (never a position from the blob's side).
+    if (!refine_square(sig, coarse, cfg.edge_window_px, camp(), scratch, first, fine_only, chroma_step, true)) {
       f = first;  // the reason it failed
       return false;
     }
+    const bool rescued = first.unmeasured_side >= 0;
     relocate_reddish_sides(sig, cfg.edge_window_px, camp(), scratch, first, chroma_step);
     if (!cfg.refine_luma) {
       f = first;
     } else {
       refine_merge(luma, first, cfg.edge_window_px, camp(), scratch, f, kLumaStepPx, sig.gsx() < 1 || sig.gsy() < 1);
     }
+    if (f.unmeasured_side >= 0) return false;  // failed_side etc. say why
+    if (rescued && !(rescue_is_square(f, first.failed_side) && paper_inside_sides(sig, f))) return false;
     if (square_model) choose_square_sides(f, square_sx, square_sy, square_pp, camp());
     if (square_model) constrain_to_square(f, square_sx, square_sy, square_pp, camp());
     return true;
+  }
+
+  // A side measured on another signal than excess red may have found another edge beside the
+  // landmark's (a strip's far edge 1-2 px out). Only where the landmark is seen as a square
+  // (fronto-parallel modes) is there a check independent of that side: its distance to the
+  // opposite side (the mean length of the two sides between them, square pixels) equals the
+  // other pair's within kRescueSquarePx. Elsewhere (a tilted camera's perspective) the square
+  // stays unmeasured.
+  static constexpr double kRescueSquarePx = 0.6;
+  bool rescue_is_square(const SquareFit& f, int side) const {
+    if (!square_model || side < 0 || side > 3) return false;
+    auto len = [&](std::size_t k) {
+      const Point2 a = f.corners_ideal[k], b = f.corners_ideal[(k + 1) % 4];
+      return std::hypot(square_sx * (b.x - a.x), square_sy * (b.y - a.y));
+    };
+    const std::size_t k = static_cast<std::size_t>(side);
+    const double across = 0.5 * (len((k + 1) % 4) + len((k + 3) % 4)), along = 0.5 * (len(k) + len((k + 2) % 4));
+    return std::abs(across - along) <= kRescueSquarePx;
   }
 
   // Spacing of the fine pass's profiles along a side, px. Full frame: chroma at every sample of

@@ -657,6 +657,30 @@ void finish_side_line(const RefineScratch& s, const SideGeom& g, std::size_t n, 
   out.line_sigma_px[k] = sigma / std::sqrt(std::max(independent, 1.0));
 }
 
+// The line through side k of a quadrilateral (image px) in the ideal image, normal outward.
+Line quad_side_line(const std::array<Point2, 4>& quad, std::size_t k, const CameraIntrinsics* cam) {
+  Point2 a = quad[k], b = quad[(k + 1) % 4];
+  if (cam) a = cam->undistort(a), b = cam->undistort(b);
+  const double L = std::max(std::hypot(b.x - a.x, b.y - a.y), 1e-9);
+  const double nx = (b.y - a.y) / L, ny = -(b.x - a.x) / L;
+  return {nx, ny, nx * a.x + ny * a.y};
+}
+
+// Side k of a refinement that tolerates one unmeasured side (see refine_square) keeps the
+// quadrilateral's side as its line; false if another side is unmeasured already.
+bool keep_unmeasured_side(const std::array<Point2, 4>& quad, std::size_t k, const CameraIntrinsics* cam, Line& line,
+                          SquareFit& out) {
+  if (out.unmeasured_side >= 0 && out.unmeasured_side != static_cast<int>(k)) return false;
+  out.unmeasured_side = static_cast<int>(k);
+  line = quad_side_line(quad, k, cam);
+  out.side_profiles[k] = 0;
+  out.side_rms_px[k] = 0;
+  out.contrast[k] = 0;
+  out.sharpness[k] = 0;
+  out.line_sigma_px[k] = 1.0;
+  return true;
+}
+
 void fail_side(SquareFit& out, std::size_t k, std::size_t kept, std::size_t profiles) {
   out.failed_side = static_cast<int>(k);
   out.failed_kept = static_cast<int>(kept);
@@ -666,7 +690,9 @@ void fail_side(SquareFit& out, std::size_t k, std::size_t kept, std::size_t prof
 template <class Signal>
 bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, double half_window, double level_reach,
               double step_along, double min_contrast, bool sides_optional, bool local_levels, double max_shift,
-              const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out) {
+              const CameraIntrinsics* cam, RefineScratch& s, std::array<Line, 4>& lines, SquareFit& out,
+              bool tolerate_one = false) {
+  auto tolerate = [&](std::size_t k) { return tolerate_one && keep_unmeasured_side(quad, k, cam, lines[k], out); };
   // Profile storage stride: the 0.5 px normal profile is the longest kind.
   const int Kmax = static_cast<int>(std::lround(2 * R / kStepAcross)) + 1;
   const std::size_t max_profiles = std::min(s.pts.size(), s.prof.size() / static_cast<std::size_t>(Kmax));
@@ -698,6 +724,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     if (np < static_cast<std::size_t>(kMinInliers)) {
       if (sides_optional) continue;
       fail_side(out, k, 0, np);
+      if (tolerate(k)) continue;
       return false;
     }
     SideTrend tr;
@@ -729,6 +756,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
     if (!fit_line_robust(s, n, lines[k], sigma, inl)) {
       if (!sides_optional) {
         fail_side(out, k, n, np);
+        if (tolerate(k)) continue;
         return false;
       }
       out.contrast[k] = 0;
@@ -871,6 +899,27 @@ double chroma_full_resolution(const Luma& sig, const SquareFit& first, const Squ
   return std::clamp((sharp - kSharpCoarse) / (kSharpFull - kSharpCoarse), 0.0, 1.0);
 }
 
+// A side chroma could not measure starts from the blob's side (a few px off): luma's coarse pass
+// locates it first (long profiles, levels from the trend along the side), and the fine pass
+// starts from `start`, the corners with that side moved there. False if luma does not see it.
+template <class Luma>
+bool luma_start(const Luma& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,
+                RefineScratch& scratch, std::array<Point2, 4>& start) {
+  const auto um = static_cast<std::size_t>(first.unmeasured_side);
+  std::array<Line, 4> lines = first.lines;
+  SquareFit coarse;
+  if (!one_pass(sig, first.corners_px, window_px + 7, window_px, window_px + 6, 2.0, kMinLumaContrast, true, false,
+                1.5, cam, scratch, lines, coarse) ||
+      coarse.side_profiles[um] < kMinInliers) {
+    return false;
+  }
+  std::array<Line, 4> moved = first.lines;
+  moved[um] = lines[um];
+  if (!finish_geometry(moved, cam, coarse)) return false;
+  start = coarse.corners_px;
+  return true;
+}
+
 }  // namespace
 
 template <class Signal>
@@ -881,8 +930,11 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
   out.disagree = {false, false, false, false};
   SquareFit second;
   std::array<Line, 4> lines;
+  const int um = first.unmeasured_side;
+  std::array<Point2, 4> start = first.corners_px;
+  if (um >= 0 && !luma_start(sig, first, window_px, cam, scratch, start)) return;
   // From the chroma lines (within a few 0.1 px): a luma edge farther off is another edge.
-  if (!one_pass(sig, first.corners_px, fine_reach(window_px, 1.0), window_px, window_px + 1, step_along_px,
+  if (!one_pass(sig, start, fine_reach(window_px, 1.0), window_px, window_px + 1, step_along_px,
                 kMinLumaContrast, true, true, 1.0, cam, scratch, lines, second)) {
     return;
   }
@@ -908,7 +960,15 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     const double iv = (sa * sa) / std::max(sb * sb, 1e-12);
     const double u = disagree_px / std::max(3 * std::hypot(sa, sb), 1e-9);
     const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
-    const double wa = 1.0, wb = luma_w * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
+    double wa = 1.0, wb = luma_w * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
+    if (static_cast<int>(k) == um) {
+      // The side only luma measured: its line, if luma kept enough of its profiles.
+      if (second.side_profiles[k] < kMinInliers || second.contrast[k] <= 0) continue;
+      wa = 0, wb = 1;
+      out.unmeasured_side = -1;
+      out.side_profiles[k] = second.side_profiles[k];
+      out.side_rms_px[k] = second.side_rms_px[k];
+    }
     if (wb <= 0) continue;  // merged[k] = the chroma line
     double nx = wa * a.nx + wb * b.nx, ny = wa * a.ny + wb * b.ny;
     const double norm = std::hypot(nx, ny);
@@ -922,13 +982,13 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     // Sigma of the weighted mean of two independent estimates, and their disagreement at the
     // side's middle: two signals that see one edge in different places say that one of them is
     // biased (JPEG ringing, clutter next to the edge), which their spreads do not show.
-    out.line_sigma_px[k] = std::hypot(std::hypot(wa * sa, wb * sb) / (wa + wb), 0.5 * disagree_px);
+    out.line_sigma_px[k] = static_cast<int>(k) == um ? sb : std::hypot(std::hypot(wa * sa, wb * sb) / (wa + wb), 0.5 * disagree_px);
   }
   for (std::size_t k = 0; k < 4; ++k) {
     // The luma line of a side whose luma step was measured, oriented as the chroma line.
     Line b = lines[k];
     const Line& a = first.lines[k];
-    if (second.contrast[k] <= 0 || second.side_profiles[k] == 0) continue;
+    if (second.contrast[k] <= 0 || second.side_profiles[k] == 0 || static_cast<int>(k) == um) continue;
     if (a.nx * b.nx + a.ny * b.ny < 0) b = {-b.nx, -b.ny, -b.c};
     const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
                    0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
@@ -944,8 +1004,9 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
 template <class Signal>
 bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, double window_px,
                    const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only,
-                   double fine_step_px) {
+                   double fine_step_px, bool tolerate_one_side) {
   if (scratch.pts.size() < 4096) scratch.reserve(4096);
+  out.unmeasured_side = -1;
   std::array<Point2, 4> quad = coarse;
   std::array<Line, 4> lines;
   // Pass 1 from the coarse corners (a few px off) with longer profiles; pass 2 from pass 1.
@@ -959,7 +1020,7 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
     // The fine pass starts from the coarse pass's lines (within ~1 px) or, in tracking, from the
     // predicted corners (within ~2 px).
     if (!one_pass(sig, quad, reach[pass], window_px, level_reach[pass], steps[pass], kMinContrast, false,
-                  pass == 1, max_shift, cam, scratch, lines, out)) {
+                  pass == 1, max_shift, cam, scratch, lines, out, tolerate_one_side)) {
       return false;
     }
     if (!finish_geometry(lines, cam, out)) return false;
@@ -990,7 +1051,11 @@ constexpr double kReddishMinE = 15.0;        // ... and |excess red| (not purple
 constexpr int kReddishSamples = 3;           // of kOutsideSamples x 4 per side, to call it coloured
 constexpr int kOutsideSamples = 12;          // along a side, at each distance beyond it
 constexpr double kOutsidePx[4] = {1.5, 2.5, 4.0, 6.0};
-constexpr double kSameColourCos = 0.97;  // two sides' materials of one colour (within 14 degrees)
+constexpr double kSameColourCos = 0.97;
+// A square with a side measured on another signal than excess red: its paper must reach this
+// far inside every side at this share of its level at the centre (a side on a reddish strip's
+// far edge has the strip inside it: pink ~0.65 of the paper).
+constexpr double kPaperInsidePx = 3.0, kPaperInsideShare = 0.8;  // two sides' materials of one colour (within 14 degrees)
 
 
 // Per side, the coloured material's chroma (E, 1.402 (Cb - 128)) beyond it (the mean of that
@@ -1082,6 +1147,7 @@ void relocate_reddish_sides(const Signal& sig, double window_px, const CameraInt
       if (cj < kSameColourCos) continue;
       done[j] = true;
       lines[j] = g.lines[j];
+      if (out.unmeasured_side == static_cast<int>(j)) out.unmeasured_side = -1;  // measured here
       out.line_sigma_px[j] = g.line_sigma_px[j];
       out.side_profiles[j] = g.side_profiles[j];
       out.side_rms_px[j] = g.side_rms_px[j];
@@ -1091,17 +1157,53 @@ void relocate_reddish_sides(const Signal& sig, double window_px, const CameraInt
   if (moved && finish_geometry(lines, cam, out)) fit = out;
 }
 
+// The paper's level just inside each side, against its level at the centre (see the header).
+template <class Signal>
+bool paper_inside_sides(const Signal& sig, const SquareFit& fit) {
+  double centre[9];
+  std::size_t m = 0;
+  for (int i = -1; i <= 1; ++i) {
+    for (int j = -1; j <= 1; ++j) {
+      double v;
+      if (sig.sample(fit.center_px.x + 4 * i, fit.center_px.y + 4 * j, v)) centre[m++] = v;
+    }
+  }
+  if (m < 5) return false;
+  std::nth_element(centre, centre + m / 2, centre + m);
+  const double paper = centre[m / 2];
+  if (!(paper > kMinContrast)) return false;
+  constexpr int kAlong = 15;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Point2 a = fit.corners_px[k], b = fit.corners_px[(k + 1) % 4];
+    const double L = std::hypot(b.x - a.x, b.y - a.y);
+    const double nx = (b.y - a.y) / L, ny = -(b.x - a.x) / L;  // outward
+    double v[kAlong];
+    std::size_t n = 0;
+    for (int i = 0; i < kAlong; ++i) {
+      const double t = 0.1 + 0.8 * (i + 0.5) / kAlong;
+      const double x = a.x + (b.x - a.x) * t - nx * kPaperInsidePx, y = a.y + (b.y - a.y) * t - ny * kPaperInsidePx;
+      if (sig.sample(x, y, v[n])) ++n;
+    }
+    if (n < kAlong / 2) return false;
+    std::nth_element(v, v + n / 2, v + n);
+    if (v[n / 2] < kPaperInsideShare * paper) return false;
+  }
+  return true;
+}
+
+template bool paper_inside_sides<CrSignal>(const CrSignal&, const SquareFit&);
+template bool paper_inside_sides<BgrSignal>(const BgrSignal&, const SquareFit&);
 template void relocate_reddish_sides<CrSignal>(const CrSignal&, double, const CameraIntrinsics*, RefineScratch&,
                                                SquareFit&, double);
 template void relocate_reddish_sides<BgrSignal>(const BgrSignal&, double, const CameraIntrinsics*, RefineScratch&,
                                                 SquareFit&, double);
 template bool refine_square<CrSignal>(const CrSignal&, const std::array<Point2, 4>&, double,
-                                      const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
+                                      const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double, bool);
 template void refine_merge<LumaSignal>(const LumaSignal&, const SquareFit&, double, const CameraIntrinsics*,
                                        RefineScratch&, SquareFit&, double, bool);
 template void refine_merge<BgrLumaSignal>(const BgrLumaSignal&, const SquareFit&, double, const CameraIntrinsics*,
                                           RefineScratch&, SquareFit&, double, bool);
 template bool refine_square<BgrSignal>(const BgrSignal&, const std::array<Point2, 4>&, double,
-                                       const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double);
+                                       const CameraIntrinsics*, RefineScratch&, SquareFit&, bool, double, bool);
 
 }  // namespace cdpr::vision::detail

@@ -46,6 +46,10 @@ struct SquareFit {
   /// Why a refinement failed: the side (top, right, bottom, left; -1 none), the profiles it kept
   /// and those it had (a side too short for its profiles: both 0).
   int failed_side = -1, failed_kept = 0, failed_profiles = 0;
+  /// A side the signal could not measure while the other three were (refine_square with
+  /// `tolerate_one_side`): its line is only the starting estimate, to be measured on another
+  /// signal (relocate_reddish_sides, refine_merge) or the square reported unmeasurable; -1 none.
+  int unmeasured_side = -1;
 };
 
 struct RefineScratch {
@@ -68,11 +72,13 @@ struct RefineScratch {
 /// the window, centred on the edge, whose area locates it (profiles reach 3 px further). False if a side has too few usable edge samples.
 /// `fine_only`: the corners are already within ~2 px (tracking), skip the coarse pass.
 /// `fine_step_px`: spacing of the fine pass's profiles along a side (sparser = faster; the line
-/// fit averages fewer edge samples).
+/// fit averages fewer edge samples). `tolerate_one_side`: one side without a clean edge does not
+/// fail the refinement; it keeps its starting line and is named in out.unmeasured_side (with the
+/// failure's reason in failed_side/kept/profiles).
 template <class Signal>
 bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, double window_px,
                    const CameraIntrinsics* cam, RefineScratch& scratch, SquareFit& out, bool fine_only = false,
-                   double fine_step_px = 1.0);
+                   double fine_step_px = 1.0, bool tolerate_one_side = false);
 
 /// Sides with coloured material beyond them (orange, wood, pink; a green or blue board behind a
 /// grey band: a second excess-red step right beyond the paper's) are located again on the chroma
@@ -82,6 +88,13 @@ bool refine_square(const Signal& sig, const std::array<Point2, 4>& coarse, doubl
 template <class Signal>
 void relocate_reddish_sides(const Signal& sig, double window_px, const CameraIntrinsics* cam, RefineScratch& scratch,
                             SquareFit& fit, double step_px);
+
+/// Whether the paper's signal, read kPaperInsidePx inside each side (median along its middle
+/// 80 %), reaches a share of its level at the centre on every side: a side on the far edge of
+/// reddish material beyond the landmark has that material inside it. For squares with a side
+/// measured on another signal than excess red (see SquareFit::unmeasured_side).
+template <class Signal>
+bool paper_inside_sides(const Signal& sig, const SquareFit& fit);
 
 /// Refines again on a second signal from `first`'s corners (e.g. full-resolution luma after
 /// chroma) and merges the two line sets side by side: where luma steps clearly, weighted 8 : 1

@@ -239,7 +239,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   if (sides) std::fclose(sides);
   if (n >= 20 && !only) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
-    EXPECT_GE(pooled.found, static_cast<int>(0.9 * pooled.frames));   // 281 of 304
+    EXPECT_GE(pooled.found, static_cast<int>(0.94 * pooled.frames));  // 289 of 304
     EXPECT_LE(rms(pooled.corner_raw), 0.078);                          // 0.068 px
     EXPECT_LE(rms(pooled.corner_q85), 0.18);                           // 0.164 px
     EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.08);                     // 0.072 mm
