@@ -1,6 +1,6 @@
 # Every layer library, for the programs at the top of the stack.
 add_library(cdpr_all INTERFACE)
-foreach(layer core robot sim vision calib control io config eval runtime)
+foreach(layer core robot sim vision scan calib control io config eval runtime)
   if(TARGET cdpr_${layer})
     target_link_libraries(cdpr_all INTERFACE cdpr_${layer})
   endif()
