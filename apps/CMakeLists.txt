@@ -8,7 +8,7 @@ endforeach()
 
 file(GLOB cdpr_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cdpr/*.cpp)
 add_executable(cdpr ${cdpr_srcs})
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 target_link_libraries(cdpr PRIVATE cdpr_all CLI11::CLI11 nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_include_directories(cdpr SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 if(TARGET cdpr_lcm_types)

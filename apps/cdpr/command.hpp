@@ -42,5 +42,7 @@ void add_ctl_command(CLI::App& app, Context& ctx);
 void add_report_command(CLI::App& app, Context& ctx);
 void add_camera_command(CLI::App& app, Context& ctx);
 void add_view_command(CLI::App& app, Context& ctx);
+void add_sim_render_scan_command(CLI::App& app, Context& ctx);
+void add_scan_command(CLI::App& app, Context& ctx);
 
 }  // namespace cdpr::cli

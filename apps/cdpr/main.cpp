@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   add_report_command(app, ctx);
   add_camera_command(app, ctx);
   add_view_command(app, ctx);
+  add_sim_render_scan_command(app, ctx);
+  add_scan_command(app, ctx);
   std::vector<std::string> args(argv + (argc > 0 ? 1 : 0), argv + argc);
   return run_app(app, ctx, std::move(args));
 }
