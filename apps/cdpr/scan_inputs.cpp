@@ -19,6 +19,9 @@ std::string read_text_file(const std::string& path) {
 }
 
 GrayImage read_gray(const std::string& path) {
+  std::error_code ec;
+  // Checked first: OpenCV would print its own warning line for a missing file.
+  if (!std::filesystem::is_regular_file(path, ec)) throw UsageError("cannot read image " + path + ": no such file");
   const cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
   if (m.empty()) throw UsageError("cannot read image " + path);
   GrayImage g;

@@ -43,7 +43,8 @@ TEST(ScanAxis, CylinderRadiusWithoutScaleFactor) {
     ASSERT_TRUE(seg) << seg.error().message;
     auto fit = fit_circle(seg->points_mm, seg->confidence);
     ASSERT_TRUE(fit) << fit.error().message;
-    EXPECT_LE((fit->centre - axis_board).norm(), 0.01) << e.image;
+    // One arc's centre is correlated with its radius: within the fit's own uncertainty.
+    EXPECT_LE((fit->centre - axis_board).norm(), 4.0 * std::hypot(fit->sigma_cx, fit->sigma_cy) + 0.005) << e.image;
     EXPECT_LE(std::abs(fit->radius - 21.5), 4.0 * fit->sigma_r + 0.005) << e.image;
     views.push_back({e.image, e.angle_deg, e.offset_mm, *fit});
   }
@@ -56,6 +57,7 @@ TEST(ScanAxis, CylinderRadiusWithoutScaleFactor) {
   EXPECT_LE(std::abs(a->radius_mm - 21.5), 0.01);
   EXPECT_LE(a->radius_std_mm, 0.01);
   EXPECT_LE(std::abs(a->f_cyl - 1.0), 0.0005);
+  EXPECT_LE((a->centre_mm - axis_board).norm(), 0.01);
   auto back = parse_axis_yaml(format_axis_yaml(*a));
   ASSERT_TRUE(back) << back.error().message;
   EXPECT_NEAR(back->radius_mm, a->radius_mm, 1e-9);
