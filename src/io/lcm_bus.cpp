@@ -253,6 +253,8 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
     }
     w.string();  // camera_status
     w.string();  // link_status
+    w.skip(2 * 8 + 4 + 15 * 8 + 6 * 8 + 8);  // reopens, reconnects, latency_frames ... frames_partial
+    w.string();  // drift_status
   } else if (type_name == "image_t") {
     w.skip(4 * 8 + 5 * 4);  // utime, instance_id, frame_utime, frame_sequence, sizes, step
     w.count(1);             // jpeg
