@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
   app.add_option("--lcm-url", lcm_url, "LCM URL (else $LCM_DEFAULT_URL, else the config's lcm.url)");
   app.add_option("--state-dir", state_dir,
                  "where an applied calibration (calibration.yaml) is stored (else $CDPR_STATE_DIR; none: memory only)");
-  app.add_option("--rt-priority", rt_priority, "SCHED_FIFO priority of the control thread, 1-99 (0: normal)")
+  app.add_option("--rt-priority", rt_priority, "SCHED_FIFO priority of the control thread (the link thread one below), 1-99 (0: normal)")
       ->check(CLI::Range(0, 99));
   app.add_option("--debug-stall-control-after-s", stall_after_s, "test hook: the control loop stalls after S seconds")
       ->group("");

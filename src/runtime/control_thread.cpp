@@ -17,14 +17,6 @@ namespace cdpr::runtime {
 
 namespace {
 
-void raise_priority(int priority) {
-  if (priority <= 0) return;
-  sched_param p{};
-  p.sched_priority = priority;
-  if (const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p); e != 0) {
-    std::fprintf(stderr, "cdpr-servod: warning: SCHED_FIFO %d for the control thread refused (%s); normal scheduling\n",
-                 priority, std::strerror(e));
-  }
 }
 
 // How long a `clear` may hold the control thread waiting for the link thread: long enough for
@@ -41,7 +33,7 @@ double clear_wait_s(double response_timeout_s) {
 // control thread
 void Daemon::Impl::run_control() {
   name_this_thread("cdpr-control");
-  raise_priority(options.realtime_priority);
+  raise_priority("control", options.realtime_priority);
   LinkProxy proxy(link_channel, clear_wait_s(cfg.board.response_timeout_s));
   // The controller starts from the board's reported position: wait for the link's first report.
   for (int i = 0; i < 2000 && !proxy.snapshot().position_valid && !stop_control.load(); ++i) {

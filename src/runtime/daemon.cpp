@@ -1,9 +1,11 @@
 #include "cdpr/runtime/daemon.hpp"
 
 #include <pthread.h>
+#include <sched.h>
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <cmath>
 #include <random>
 #include <thread>
@@ -98,6 +100,16 @@ Daemon::Impl::Impl(const Config& c, const DaemonOptions& o) : cfg(c), options(o)
 Daemon::Impl::~Impl() = default;
 
 void name_this_thread(const char* name) { pthread_setname_np(pthread_self(), name); }
+
+void raise_priority(const char* thread, int priority) {
+  if (priority <= 0) return;
+  sched_param p{};
+  p.sched_priority = priority;
+  if (const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p); e != 0) {
+    std::fprintf(stderr, "cdpr-servod: warning: SCHED_FIFO %d for the %s thread refused (%s); normal scheduling\n",
+                 priority, thread, std::strerror(e));
+  }
+}
 
 void Daemon::Impl::join_all() {
   for (std::thread* t : {&control_thread, &capture_thread, &vision_thread, &link_thread, &lcm_thread, &image_thread}) {

@@ -54,6 +54,8 @@ class SharedText {
 
 /// Names the calling thread (`top -H`, profilers); at most 15 characters.
 void name_this_thread(const char* name);
+/// SCHED_FIFO `priority` for the calling thread (0: leave it); refused: a warning on stderr.
+void raise_priority(const char* thread, int priority);
 
 struct Daemon::Impl {
   Impl(const Config& c, const DaemonOptions& o);

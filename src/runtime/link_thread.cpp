@@ -100,6 +100,9 @@ class LinkReopener {
 // link thread
 void Daemon::Impl::run_link() {
   name_this_thread("cdpr-link");
+  // Just below the control thread: the board's lines and status polls have deadlines of their
+  // own (1 ms steps), and a busy machine preempting this thread shows as link overruns.
+  raise_priority("link", options.realtime_priority > 1 ? options.realtime_priority - 1 : options.realtime_priority);
   LinkService service(link_channel, *link);
   LinkReopener reopener(*this, *link);
   reopener.set_note(link_start_note);
