@@ -17,8 +17,6 @@ namespace cdpr::runtime {
 
 namespace {
 
-}
-
 // How long a `clear` may hold the control thread waiting for the link thread: long enough for
 // the board's reset and welcome, but never as long as the watchdog's feed period (the shipped
 // unit's WatchdogSec=2s is fed every second while the control loop ticks). A link thread busy
