@@ -117,7 +117,10 @@ DriftMonitor::DriftMonitor(const RobotModel& model, std::vector<RobotModel> pert
 
 void DriftMonitor::reset() {
   theta_.setZero();
-  p_ = prior_sigma_.cwiseAbs2().asDiagonal();
+  // Wide open until the reference is taken: whatever static error the model has at the start
+  // (a calibration's own error, zero lengths from another power-up) is the reference, not a
+  // change; changes are judged from then on.
+  p_ = (options_.settle_prior_scale * prior_sigma_).cwiseAbs2().asDiagonal();
   last_t_s_ = -1;
   cusum_ = 0;
   jump_until_s_ = -1;
@@ -321,7 +324,11 @@ void DriftMonitor::build_report(double t_s, double model_error_mm) {
   for (int g = 0; g < kGroups; ++g) {
     double ramp_gain = 0;
     DriftParameter d = isolate(g, t_s, ramp_gain);
-    if (d.score > options_.named_sigma) r.named.push_back(std::move(d));
+    // A group the poses seen so far cannot pin down (all at one pose, say) fits anything: its
+    // change is not named however large it comes out.
+    const double prior = prior_sigma_[group_of(g).first];
+    const bool determined = d.sigma.maxCoeff() <= options_.max_named_sigma_of_prior * prior;
+    if (determined && d.score > options_.named_sigma) r.named.push_back(std::move(d));
   }
   std::sort(r.named.begin(), r.named.end(), [](const DriftParameter& a, const DriftParameter& b) { return a.score > b.score; });
   // Judged by the group that explains the change best: a ramp there is drift.

@@ -185,6 +185,19 @@ TEST(DriftMonitor, SuddenChangesAreJumpsNamingTheParameter) {
   }
 }
 
+// A calibration file loaded after a power-up elsewhere: the zero lengths are millimetres off
+// from the start (homing hides it behind its correction). That is the reference, not a change.
+TEST(DriftMonitor, AStaticModelErrorFromTheStartIsTheReferenceNotAJump) {
+  DriftScene scene(40);
+  Fault other_power_up;
+  other_power_up.geometry = [](double, RobotConfig&, DrivesConfig& d) {
+    const double off[4] = {3.0, -2.0, 2.5, -3.0};
+    for (int i = 0; i < 4; ++i) (*d.length_at_zero_steps_mm)[static_cast<std::size_t>(i)] += off[i];
+  };
+  const DriftRun r = scene.run({}, other_power_up, 1800.0);
+  EXPECT_EQ(count_not_fine(r), 0) << dump(r.reports.back());
+}
+
 TEST(DriftMonitor, AFewBadFramesAreNoJump) {
   DriftScene scene(20);
   // Three isolated 2 mm outliers (a misdetection), far apart.

@@ -55,8 +55,12 @@ struct DriftMonitorOptions {
   /// the mean and the threshold that says "jump".
   double cusum_allowance = 3.0;
   double cusum_threshold = 60.0;
-  /// A parameter is named when its estimate is this many sigma away from zero.
+  /// A parameter is named when its estimate is this many sigma away from zero, and only when
+  /// its sigma is at most this many prior sigmas (the poses seen determine it).
   double named_sigma = 4.0;
+  double max_named_sigma_of_prior = 1.0;
+  /// Until the reference is taken the prior is this many times wider.
+  double settle_prior_scale = 20.0;
   /// Observations after a calibration (or a jump) before the reference estimate is taken:
   /// changes are judged against it.
   int settle_observations = 200;
