@@ -2,6 +2,8 @@
 // spring cables, pose = force balance, slack cables carry nothing) on config/sim.yaml.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -66,7 +68,13 @@ struct SimRig {
     ctl = std::make_unique<Controller>(controller_options(cfg), sim.nominal(), board, "", samples_csv());
     for (int k = 0; k < 4; ++k) board_steps_per_mm[static_cast<std::size_t>(k)] = sim.nominal().steps_per_mm(k);
   }
-  static std::string samples_csv() { return testing::TempDir() + "/controller_sim_plant_samples.csv"; }
+  // One file per test and process: ctest runs these tests in parallel, and a shared name let one
+  // test's offline fit read another's samples.
+  static std::string samples_csv() {
+    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
+    return testing::TempDir() + "/controller_sim_plant_" + (info ? info->name() : "none") + "_" +
+           std::to_string(::getpid()) + "_samples.csv";
+  }
   MotorSteps motor_steps() const {
     MotorSteps s{};
     for (std::size_t k = 0; k < 4; ++k) s[k] = std::llround(board.snap_.reported_axis_mm[k] * board_steps_per_mm[k]);
