@@ -152,6 +152,10 @@ DriftMonitor::Sensitivity DriftMonitor::sensitivity(const MotorSteps& steps, Eig
 }
 
 const DriftReport& DriftMonitor::update(const DriftObservation& obs) {
+  if (model_.forward(model_.lengths_for_steps(obs.steps), guess_mm_).residual_max_mm > options_.max_length_residual_mm) {
+    ++report_.skipped_inconsistent;
+    return report_;
+  }
   Eigen::Vector2d pose;
   const Sensitivity a = sensitivity(obs.steps, pose);
   if (!obs.measured_mm.allFinite() || !obs.sigma_mm.allFinite() || !pose.allFinite()) return report_;

@@ -9,6 +9,12 @@ control::ControllerOptions controller_options(const Config& cfg) {
   return control::ControllerOptions{cfg.motion, cfg.servo, cfg.control, cfg.calibration};
 }
 
+const RobotConfig& sim_nominal_robot(const Config& cfg) { return cfg.robot_as_written ? *cfg.robot_as_written : cfg.robot; }
+
+const DrivesConfig& sim_nominal_drives(const Config& cfg) {
+  return cfg.drives_as_written ? *cfg.drives_as_written : cfg.drives;
+}
+
 namespace {
 
 std::string resolve(const std::string& dir, const std::string& p) {
@@ -49,6 +55,11 @@ Config parse_root(const YAML::Node& root, const std::string& name, const std::st
   top.read("calibration_file", calib);
   top.finish();
   if (!calib.empty()) {
+    RobotConfig robot_written = cfg.robot;
+    DrivesConfig drives_written = cfg.drives;
+    finalize_robot_config(robot_written, drives_written, name);
+    cfg.robot_as_written = robot_written;
+    cfg.drives_as_written = drives_written;
     cfg.calibration_file = resolve(dir, calib);
     apply_calibration_file(cfg, cfg.calibration_file);
   }

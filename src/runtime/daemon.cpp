@@ -149,7 +149,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
 
   BoardConfig board = cfg.board;
   if (board.port == "sim") {
-    auto robot = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+    auto robot = sim::SimRobot::create(sim_nominal_robot(cfg), sim_nominal_drives(cfg), cfg.sim);
     if (!robot) return fail("simulated robot: " + robot.error().message);
     d->sim_robot = std::make_unique<sim::SimRobot>(std::move(*robot));
     sim::GrblSimOptions so = sim::grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);

@@ -52,7 +52,7 @@ SimCameraSource::~SimCameraSource() {
 Result<std::unique_ptr<SimCameraSource>> SimCameraSource::create(const Config& cfg, PoseFn pose, bool render_thread,
                                                                  bool hand_over_jpeg) {
   if (!pose) return fail("sim camera: no pose callback");
-  auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
+  auto cam = sim::SimCamera::create(sim_nominal_robot(cfg), sim_nominal_drives(cfg), cfg.vision, cfg.sim);
   if (!cam) return std::unexpected(cam.error());
   SimCameraSourceOptions o;
   o.rate_hz = cfg.sim.camera.rate_hz;

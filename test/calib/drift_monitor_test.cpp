@@ -198,6 +198,32 @@ TEST(DriftMonitor, AStaticModelErrorFromTheStartIsTheReferenceNotAJump) {
   EXPECT_EQ(count_not_fine(r), 0) << dump(r.reports.back());
 }
 
+// At power-up the board's steps are whatever the last session left, with lengths the model does
+// not find consistent: two cables slack, the platform hanging on the other two, a millimetre
+// from the model's least-squares pose. Those rests are not observations of the model (taking
+// them as the reference once made every commanded pose after them a "jump").
+TEST(DriftMonitor, RestsWithSlackCablesAreNotObservations) {
+  DriftScene scene(50);
+  auto mon = DriftMonitor::create(scene.model());
+  ASSERT_TRUE(mon.has_value());
+  const RobotModel& m = scene.model();
+  MotorSteps slack = m.steps_for_pose(m.home_mm());
+  for (int i : {1, 3}) slack[static_cast<std::size_t>(i)] += static_cast<std::int64_t>(1.5 * m.steps_per_mm(i));
+  const Eigen::Vector2d hanging = m.forward(m.lengths_for_steps(slack)).pose_mm + Eigen::Vector2d(-1.0, 1.0);
+  for (int k = 0; k < 600; ++k) {
+    DriftObservation obs;
+    obs.t_s = -300.0 + 0.5 * k;
+    obs.steps = slack;
+    obs.measured_mm = hanging;
+    EXPECT_EQ(mon->update(obs).verdict, DriftVerdict::fine);
+  }
+  EXPECT_EQ(mon->report().skipped_inconsistent, 600);
+  EXPECT_EQ(mon->report().observations, 0);
+  const DriftRun r = scene.run({}, {}, 1800.0, 2.0, nullptr, &*mon);
+  EXPECT_EQ(count_not_fine(r), 0) << dump(r.reports.back());
+  EXPECT_EQ(r.reports.back().skipped_inconsistent, 600) << "commanded poses are all used";
+}
+
 TEST(DriftMonitor, AFewBadFramesAreNoJump) {
   DriftScene scene(20);
   // Three isolated 2 mm outliers (a misdetection), far apart.

@@ -2,8 +2,11 @@
 // lengths give the FK pose (sagging by F/k), paying a cable out too far makes it slack.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "cdpr/config/config.hpp"
 #include "cdpr/sim/sim_robot.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr {
 namespace {
@@ -94,6 +97,51 @@ TEST(SimRobot, SimConfigFileGivesADifferentTrueGeometry) {
   }
   EXPECT_GT(max_offset, 1.0);
   EXPECT_LT(max_offset, 10.0);
+}
+
+// A daemon restarted with the calibration it found keeps the same simulated robot: the hidden
+// truth is defined on the config file's own robot:/drives:, never on a calibration's estimate
+// of it (which once moved the simulated robot 2-4 mm and showed as a model error at rest).
+TEST(SimRobot, ACalibrationFileDoesNotMoveTheSimulatedRobot) {
+  const std::string sim_section = R"(sim:
+  true_geometry:
+    anchor_offsets_mm: [[2, -1], [-3, 2], [1, 3], [-2, -2]]
+    effective_diameter_mm: [70.2, 68.9, 69.9, 70.4]
+    zero_length_error_mm: [0.5, -0.4, 0.3, -0.2]
+)";
+  const Config plain = parse_config(std::string(kBase) + sim_section, "t.yaml");
+  auto reference = sim::SimRobot::create(plain.robot, plain.drives, plain.sim);
+  ASSERT_TRUE(reference);
+  // The calibration a perfect fit would write: the hidden truth itself.
+  const RobotModel& truth = reference->truth();
+  test::TempDir dir("cdpr_sim_calib_");
+  ASSERT_FALSE(dir.path().empty());
+  {
+    std::ofstream f(dir / "cal.yaml");
+    f.precision(17);
+    f << "robot:\n  anchors_mm: [";
+    for (int i = 0; i < 4; ++i) {
+      f << (i ? ", " : "") << "[" << truth.robot().anchors_mm[i].x() << ", " << truth.robot().anchors_mm[i].y() << "]";
+    }
+    f << "]\ndrives:\n  effective_diameter_mm: [70.2, 68.9, 69.9, 70.4]\n  length_at_zero_steps_mm: [";
+    for (int i = 0; i < 4; ++i) f << (i ? ", " : "") << truth.length_at_zero_steps_mm()[i];
+    f << "]\n";
+  }
+  const Config calibrated = parse_config(std::string(kBase) + sim_section + "calibration_file: cal.yaml\n", "t.yaml",
+                                         dir.path().string());
+  auto sim = sim::SimRobot::create(sim_nominal_robot(calibrated), sim_nominal_drives(calibrated), calibrated.sim);
+  ASSERT_TRUE(sim);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR((sim->truth().robot().anchors_mm[i] - truth.robot().anchors_mm[i]).norm(), 0.0, 1e-9);
+    EXPECT_NEAR(sim->truth().length_at_zero_steps_mm()[i], truth.length_at_zero_steps_mm()[i], 1e-9);
+  }
+  // The calibrated model then sees the simulated robot where it is.
+  auto model = RobotModel::create(calibrated.robot, calibrated.drives);
+  ASSERT_TRUE(model);
+  for (const Eigen::Vector2d& target : {Eigen::Vector2d(470, 450), Eigen::Vector2d(300, 650)}) {
+    const MotorSteps steps = model->steps_for_pose(target);
+    EXPECT_LT((sim->pose_for_steps(steps).pose_mm - target).norm(), 0.02);
+  }
 }
 
 }  // namespace

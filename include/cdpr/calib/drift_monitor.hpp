@@ -68,6 +68,11 @@ struct DriftMonitorOptions {
   double trend_sigma = 6.0;
   /// After a jump the filter is reopened; the verdict stays "jump" this long.
   double jump_hold_s = 60.0;
+  /// Observations are used only where the model's lengths at the steps are consistent (every
+  /// cable taut: its forward kinematics' largest residual at most this), i.e. at a pose the
+  /// model commanded. Steps left from power-up or a deliberately slackened cable are not such
+  /// poses: the platform hangs on fewer cables, away from the model's least-squares pose.
+  double max_length_residual_mm = 0.05;
 };
 
 /// One measurement at a pose the model commanded.
@@ -101,6 +106,7 @@ struct DriftReport {
   double cusum = 0;                   ///< the jump statistic now
   double model_error_mm = 0;          ///< |measured - model| of the last observation
   int observations = 0;
+  int skipped_inconsistent = 0;       ///< observations not used: the model's lengths disagree there
   std::string message;                ///< one line: "fine", "drifting: length_at_zero_steps_mm[1] ..."
 };
 

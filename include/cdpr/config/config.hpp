@@ -5,6 +5,7 @@
 // Start-up code only (any thread, but not on a hot path).
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "cdpr/calib/calibration_options.hpp"
@@ -28,8 +29,13 @@ struct ControllerOptions;
 struct Config {
   std::string source_file;       ///< the main config file, as given
   std::string calibration_file;  ///< resolved path, empty if none
-  RobotConfig robot;
-  DrivesConfig drives;
+  RobotConfig robot;    ///< after calibration_file's overrides
+  DrivesConfig drives;  ///< after calibration_file's overrides
+  /// robot:/drives: as the config file itself writes them, set only when a calibration_file
+  /// overrode them. The simulator's hidden true robot is defined relative to these (its
+  /// sim.true_geometry offsets), so loading a calibration never moves the simulated robot.
+  std::optional<RobotConfig> robot_as_written;
+  std::optional<DrivesConfig> drives_as_written;
   VisionConfig vision;
   CameraConfig camera;
   CalibrationConfig calibration;
@@ -47,6 +53,11 @@ Config load_config(const std::string& path);
 
 /// Parses config text (tests); `name` stands for the file name in messages, `dir` for relative paths.
 Config parse_config(const std::string& yaml_text, const std::string& name, const std::string& dir = ".");
+
+/// The robot the simulator perturbs into its hidden truth: the config file's own robot:/drives:
+/// (never the calibration's estimate of the truth).
+const RobotConfig& sim_nominal_robot(const Config& cfg);
+const DrivesConfig& sim_nominal_drives(const Config& cfg);
 
 /// The sections of `cfg` the controller reads (control/controller.hpp).
 control::ControllerOptions controller_options(const Config& cfg);
