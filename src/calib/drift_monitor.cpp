@@ -2,6 +2,8 @@
 // a trend for drift.
 #include "cdpr/calib/drift_monitor.hpp"
 
+#include "cdpr/calib/drift_self_calibration.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +14,8 @@ namespace cdpr::calib {
 
 namespace {
 
-constexpr int kLengths = 0, kDiameters = 4, kAnchors = 8, kCameraX = 16, kCameraY = 17, kCameraRot = 18;
+constexpr int kLengths = 0, kDiameters = kDriftFirstDiameter, kAnchors = kDriftFirstAnchor, kCameraX = kDriftFirstCamera,
+              kCameraY = kCameraX + 1, kCameraRot = kCameraX + 2;
 constexpr int kModelParameters = 16;  ///< lengths, drums, anchors: each a perturbed robot model
 // Finite-difference steps: the model error is nearly linear over these.
 constexpr double kLengthStepMm = 0.5, kDiameterStepPercent = 0.05, kAnchorStepMm = 0.5;
@@ -24,23 +27,7 @@ double step_of(int j) {
 }
 
 Result<RobotModel> perturbed_model(const RobotModel& m, int j) {
-  RobotConfig robot = m.robot();
-  DrivesConfig drives = m.drives();
-  std::array<double, kCables> l0{};
-  for (int i = 0; i < kCables; ++i) l0[static_cast<std::size_t>(i)] = m.length_at_zero_steps_mm()[i];
-  const double h = step_of(j);
-  if (j < kDiameters) {
-    l0[static_cast<std::size_t>(j)] += h;
-  } else if (j < kAnchors) {
-    (*drives.effective_diameter_mm)[static_cast<std::size_t>(j - kDiameters)] *= 1.0 + h / 100.0;
-  } else {
-    const int a = (j - kAnchors) / 2;
-    robot.anchors_mm[static_cast<std::size_t>(a)][(j - kAnchors) % 2] += h;
-  }
-  // The zero lengths are given explicitly: otherwise they follow the home pose, and moving an
-  // anchor would also change them.
-  drives.length_at_zero_steps_mm = l0;
-  return RobotModel::create(robot, drives);
+  return with_parameter_change(m, j, Eigen::Vector2d(step_of(j), 0), 1);
 }
 
 }  // namespace
@@ -282,6 +269,7 @@ DriftParameter DriftMonitor::isolate(int g, double t_s, double& ramp_gain) const
   const Isolation& s = iso_[static_cast<std::size_t>(g)];
   const Group gr = group_of(g);
   DriftParameter d{group_name(g), unit_of(gr.first), gr.size};
+  d.first_parameter = gr.first;
   ramp_gain = 0;
   Eigen::Vector4d x;
   Eigen::Matrix4d inv;

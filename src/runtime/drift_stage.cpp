@@ -14,6 +14,7 @@ void DriftStage::on_calibration(const RobotModel& model, const std::string& sour
     return;
   }
   monitor_.emplace(std::move(*m));
+  self_calibration_.reset();
   status_ = "fine (watching since " + source + ")";
   steady_since_s_ = -1;
 }
@@ -48,8 +49,18 @@ void DriftStage::on_state(const StateSample& s, double t_s) {
   for (int i = 0; i < kCables; ++i) obs.steps[static_cast<std::size_t>(i)] = s.reported_steps[static_cast<std::size_t>(i)];
   obs.measured_mm = s.measured_mm;
   obs.sigma_mm = s.measured_sigma_mm;
-  status_ = monitor_->update(obs).message;
+  const calib::DriftReport& r = monitor_->update(obs);
+  status_ = r.message;
   ++observations_;
+  if (r.verdict == calib::DriftVerdict::fine) {
+    self_calibration_.reset();
+    return;
+  }
+  // Report only: the operator recalibrates or applies it (the daemon does not change its model
+  // on its own yet).
+  self_calibration_ = calib::self_calibration(*monitor_);
+  status_ += self_calibration_->usable ? "; " + self_calibration_->message + " (not applied)"
+                                       : "; no self-calibration: " + self_calibration_->message;
 }
 
 }  // namespace cdpr::runtime

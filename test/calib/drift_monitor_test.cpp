@@ -9,6 +9,7 @@
 #include <random>
 
 #include "cdpr/calib/drift_monitor.hpp"
+#include "cdpr/calib/drift_self_calibration.hpp"
 #include "cdpr/config/config.hpp"
 
 namespace cdpr::calib {
@@ -64,7 +65,7 @@ class DriftScene {
     return out;
   }
 
- private:
+  /// The true robot at `t_s` under `fault`.
   RobotModel true_model(const Fault& fault, double t_s) const {
     RobotConfig robot = model_->robot();
     DrivesConfig drives = model_->drives();
@@ -79,6 +80,7 @@ class DriftScene {
     return *RobotModel::create(robot, drives);
   }
 
+ private:
   std::mt19937 rng_;
   Config cfg_;
   std::unique_ptr<RobotModel> model_;
@@ -245,6 +247,91 @@ TEST(DriftMonitor, ResetAfterARecalibrationIsFineAgain) {
   mon->reset();
   EXPECT_EQ(mon->report().verdict, DriftVerdict::fine);
   EXPECT_EQ(mon->estimate().norm(), 0.0);
+}
+
+struct LandingError {
+  double rms_mm = 0;
+  double max_mm = 0;
+};
+
+// Where the robot lands when `model` commands 30 poses the monitor never observed (a wider area
+// than its observations, another random stream), against the true robot.
+LandingError landing_error(const RobotModel& model, const RobotModel& truth) {
+  std::mt19937 rng(777);
+  std::uniform_real_distribution<double> ux(200, 740), uy(180, 720);
+  LandingError out;
+  for (int k = 0; k < 30; ++k) {
+    const Eigen::Vector2d target(ux(rng), uy(rng));
+    const MotorSteps steps = model.steps_for_pose(target);
+    const double e = (truth.forward(truth.lengths_for_steps(steps), target).pose_mm - target).norm();
+    out.rms_mm += e * e / 30.0;
+    out.max_mm = std::max(out.max_mm, e);
+  }
+  out.rms_mm = std::sqrt(out.rms_mm);
+  return out;
+}
+
+// The self-calibration the monitor proposes brings the landing error at 30 unvisited poses back
+// to within 1.5x of what it was right after the calibration.
+TEST(DriftSelfCalibration, BringsTheLandingErrorBackAfterEachRobotFault) {
+  const auto after = [](double t) { return t >= kFaultAtS; };
+  std::vector<std::pair<const char*, Fault>> faults;
+  faults.push_back({"cable creep 1 mm / 20 min", {[](double t, RobotConfig&, DrivesConfig& d) {
+                      (*d.length_at_zero_steps_mm)[1] += t / 1200.0;
+                    }, nullptr}});
+  faults.push_back({"drum slip 0.5 mm", {[after](double t, RobotConfig&, DrivesConfig& d) {
+                      if (after(t)) (*d.length_at_zero_steps_mm)[2] += 0.5;
+                    }, nullptr}});
+  faults.push_back({"drum 0.3 %", {[after](double t, RobotConfig&, DrivesConfig& d) {
+                      if (after(t)) (*d.effective_diameter_mm)[0] *= 1.003;
+                    }, nullptr}});
+  faults.push_back({"anchor 1 mm", {[after](double t, RobotConfig& r, DrivesConfig&) {
+                      if (after(t)) r.anchors_mm[3].x() += 1.0;
+                    }, nullptr}});
+  unsigned seed = 60;
+  std::printf("[ measured ] landing error at 30 unvisited poses, RMS / max mm (true):\n");
+  std::printf("[ measured ] | fault | after calibration | after the fault | after self-calibration | change |\n");
+  for (const auto& [what, fault] : faults) {
+    DriftScene scene(seed++);
+    auto mon = DriftMonitor::create(scene.model());
+    ASSERT_TRUE(mon.has_value());
+    const double end_s = 1200.0;
+    (void)scene.run({}, fault, end_s, 2.0, nullptr, &*mon);
+    const LandingError calibrated = landing_error(scene.model(), scene.true_model(fault, 0));
+    const RobotModel truth_now = scene.true_model(fault, end_s);
+    const LandingError faulted = landing_error(scene.model(), truth_now);
+    const SelfCalibration sc = self_calibration(*mon);
+    ASSERT_TRUE(sc.usable) << what << ": " << sc.message << " / " << dump(mon->report());
+    const LandingError corrected = landing_error(*sc.model, truth_now);
+    std::printf("[ measured ] | %s | %.3f / %.3f | %.3f / %.3f | %.3f / %.3f | %s |\n", what, calibrated.rms_mm,
+                calibrated.max_mm, faulted.rms_mm, faulted.max_mm, corrected.rms_mm, corrected.max_mm, sc.message.c_str());
+    EXPECT_GT(faulted.rms_mm, 1.5 * calibrated.rms_mm) << what << ": the fault must matter for the test to mean anything";
+    EXPECT_LE(corrected.rms_mm, 1.5 * calibrated.rms_mm) << what;
+    EXPECT_LE(corrected.max_mm, 1.5 * calibrated.max_mm) << what;
+  }
+}
+
+TEST(DriftSelfCalibration, ACameraBumpIsNotCorrectedInTheModel) {
+  DriftScene scene(70);
+  auto mon = DriftMonitor::create(scene.model());
+  ASSERT_TRUE(mon.has_value());
+  Fault bump;
+  bump.camera = [](double t) { return t >= kFaultAtS ? Eigen::Vector2d(1.2, -1.2) : Eigen::Vector2d(0, 0); };
+  (void)scene.run({}, bump, kFaultAtS + 300.0, 2.0, nullptr, &*mon);
+  const SelfCalibration sc = self_calibration(*mon);
+  EXPECT_FALSE(sc.usable);
+  EXPECT_FALSE(sc.model.has_value());
+  EXPECT_NE(sc.message.find("camera"), std::string::npos) << sc.message;
+}
+
+TEST(DriftSelfCalibration, NothingToCorrectWhileFine) {
+  DriftScene scene(71);
+  auto mon = DriftMonitor::create(scene.model());
+  ASSERT_TRUE(mon.has_value());
+  (void)scene.run({}, {}, 600.0, 2.0, nullptr, &*mon);
+  const SelfCalibration sc = self_calibration(*mon);
+  EXPECT_FALSE(sc.usable);
+  EXPECT_NE(sc.message.find("no change"), std::string::npos) << sc.message;
 }
 
 }  // namespace

@@ -16,7 +16,7 @@ struct Stream {
 
   /// States at 200 Hz for `seconds` at `pose`, frames at 15 Hz, the camera off by `bump`.
   void run(DriftStage& stage, const Eigen::Vector2d& pose, double seconds, control::Mode mode,
-           const Eigen::Vector2d& bump = {0, 0}) {
+           const Eigen::Vector2d& bump = {0, 0}, const RobotModel* truth = nullptr) {
     StateSample s;
     s.mode = mode;
     const MotorSteps steps = model.steps_for_pose(pose);
@@ -30,7 +30,7 @@ struct Stream {
     for (double end = t + seconds; t < end; t += 0.005) {
       frame = static_cast<std::uint64_t>(t * 15.0);
       s.frame_generation = frame;
-      s.measured_mm = pose + bump;
+      s.measured_mm = (truth ? truth->forward(truth->lengths_for_steps(steps), pose).pose_mm : pose) + bump;
       stage.on_state(s, t);
     }
   }
@@ -63,6 +63,31 @@ TEST(DriftStage, ABumpedCameraIsAJump) {
   for (int k = 0; k < 20; ++k) st.run(stage, poses[k % 5], 3.0, control::Mode::holding, {1.5, 0.5});
   EXPECT_EQ(stage.report()->verdict, calib::DriftVerdict::jump) << stage.status();
   EXPECT_NE(stage.status().find("camera_mm"), std::string::npos) << stage.status();
+}
+
+// A drum slips 0.5 mm: the jump names it, and the status carries the self-calibration that
+// would correct it (not applied by the daemon).
+TEST(DriftStage, ARobotChangeComesWithItsSelfCalibration) {
+  Stream st;
+  DriftStage stage;
+  stage.on_calibration(st.model, "calibration.yaml");
+  const Eigen::Vector2d poses[] = {{400, 380}, {560, 420}, {470, 560}, {380, 500}, {520, 330}, {600, 600}};
+  for (int k = 0; k < 72; ++k) st.run(stage, poses[k % 6], 3.0, control::Mode::holding);
+  EXPECT_FALSE(stage.self_calibration().has_value()) << stage.status();
+  RobotConfig robot = st.model.robot();
+  DrivesConfig drives = st.model.drives();
+  std::array<double, kCables> l0{};
+  for (int i = 0; i < kCables; ++i) l0[static_cast<std::size_t>(i)] = st.model.length_at_zero_steps_mm()[i];
+  l0[2] += 0.5;
+  drives.length_at_zero_steps_mm = l0;
+  const RobotModel slipped = *RobotModel::create(robot, drives);
+  for (int k = 0; k < 36; ++k) st.run(stage, poses[k % 6], 3.0, control::Mode::holding, {0, 0}, &slipped);
+  EXPECT_EQ(stage.report()->verdict, calib::DriftVerdict::jump) << stage.status();
+  ASSERT_TRUE(stage.self_calibration().has_value()) << stage.status();
+  EXPECT_TRUE(stage.self_calibration()->usable) << stage.status();
+  EXPECT_NE(stage.status().find("self-calibration: length_at_zero_steps_mm[2] +0.5"), std::string::npos) << stage.status();
+  stage.on_calibration(*stage.self_calibration()->model, "self-calibration");
+  EXPECT_FALSE(stage.self_calibration().has_value());
 }
 
 }  // namespace

@@ -27,6 +27,8 @@ namespace cdpr::calib {
 /// (mm), effective_diameter_mm[0..3] (percent), anchors_mm[0..3] x and y (mm), camera x, y (mm)
 /// and camera rotation (mrad, about the home pose).
 inline constexpr int kDriftParameters = 19;
+/// Index of the first of each kind among them.
+inline constexpr int kDriftFirstDiameter = 4, kDriftFirstAnchor = 8, kDriftFirstCamera = 16;
 
 /// How much each parameter may drift, and how the tests decide.
 struct DriftMonitorOptions {
@@ -98,6 +100,7 @@ struct DriftParameter {
   Eigen::Vector2d rate_per_h{0, 0};  ///< zero unless it drifts
   Eigen::Vector2d rate_sigma_per_h{0, 0};
   double score = 0;  ///< how strongly the data say it changed, in sigma
+  int first_parameter = -1;  ///< index of its first component among the monitor's parameters
 };
 
 struct DriftReport {
@@ -118,6 +121,8 @@ class DriftMonitor {
   /// One observation; returns the report after it.
   const DriftReport& update(const DriftObservation& obs);
   const DriftReport& report() const { return report_; }
+  /// The model it watches (the calibrated one).
+  const RobotModel& model() const { return model_; }
   using Vector = Eigen::Matrix<double, kDriftParameters, 1>;
   using Matrix = Eigen::Matrix<double, kDriftParameters, kDriftParameters>;
   using Sensitivity = Eigen::Matrix<double, 2, kDriftParameters>;

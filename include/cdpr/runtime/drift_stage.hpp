@@ -8,6 +8,7 @@
 #include <string>
 
 #include "cdpr/calib/drift_monitor.hpp"
+#include "cdpr/calib/drift_self_calibration.hpp"
 #include "cdpr/runtime/telemetry_samples.hpp"
 
 namespace cdpr::runtime {
@@ -29,11 +30,14 @@ class DriftStage {
   /// Every state sample, in order. `t_s`: its time (monotonic seconds).
   void on_state(const StateSample& s, double t_s);
 
-  /// "off: not calibrated", or the monitor's message ("fine", "jump: ...").
+  /// "off: not calibrated", or the monitor's message ("fine", "jump: ..."); after a change,
+  /// also the self-calibration it supports ("; self-calibration: ... (not applied)") or why none.
   const std::string& status() const { return status_; }
   /// The monitor's report (nullopt while off).
   std::optional<calib::DriftReport> report() const;
   int observations() const { return observations_; }
+  /// The self-calibration the latest report supports (nullopt while off or fine).
+  const std::optional<calib::SelfCalibration>& self_calibration() const { return self_calibration_; }
 
  private:
   bool at_rest(const StateSample& s, double t_s);
@@ -41,6 +45,7 @@ class DriftStage {
   DriftStageOptions options_;
   calib::DriftMonitorOptions monitor_options_;
   std::optional<calib::DriftMonitor> monitor_;
+  std::optional<calib::SelfCalibration> self_calibration_;
   std::string status_ = "off: not calibrated";
   std::array<std::int64_t, kCables> last_steps_{};
   double steady_since_s_ = -1;

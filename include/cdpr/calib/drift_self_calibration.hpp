@@ -1,0 +1,42 @@
+// Self-calibration from the drift monitor: when the monitor names a changed parameter, the
+// recursive estimate it already holds (the change since its settled reference, fitted for that
+// parameter group alone over every observation since) gives the corrected model, with the same
+// kind of verdict as a geometry calibration: usable or not, and why. Pure; any thread.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "cdpr/calib/drift_monitor.hpp"
+
+namespace cdpr::calib {
+
+/// A model with one drift parameter group changed: `first_parameter` indexes the monitor's
+/// parameters (0-3 zero lengths in mm, 4-7 drum diameters in %, 8-15 anchors x/y in mm),
+/// `dimension` 1 or 2 components of `change`. Camera parameters are not the model's: an error.
+Result<RobotModel> with_parameter_change(const RobotModel& model, int first_parameter, const Eigen::Vector2d& change,
+                                         int dimension);
+
+struct SelfCalibration {
+  bool usable = false;
+  std::string message;              ///< one line: what it changes, or why it cannot
+  std::optional<RobotModel> model;  ///< the corrected model when usable
+  DriftParameter changed;           ///< the parameter group it changes
+};
+
+/// Limits on what a self-calibration may change.
+struct SelfCalibrationOptions {
+  /// The change's 1-sigma may be at most this fraction of the change itself.
+  double max_relative_sigma = 0.25;
+  /// Larger changes are not corrected in passing (something broke: recalibrate).
+  double max_length_change_mm = 5.0;
+  double max_diameter_change_percent = 1.0;
+  double max_anchor_change_mm = 5.0;
+};
+
+/// The self-calibration the monitor's current report supports: the best-named group's change
+/// applied to the monitor's model. Not usable while the verdict is fine, when the camera (not
+/// the robot) moved, or when the change is not determined well enough.
+SelfCalibration self_calibration(const DriftMonitor& monitor, const SelfCalibrationOptions& options = {});
+
+}  // namespace cdpr::calib
