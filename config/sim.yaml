@@ -104,6 +104,7 @@ calibration:
   max_residual_mm: 2.0           # gate: largest kept residual, mm (>= max_rms_mm)
   max_rejected_fraction: 0.25    # gate: at most this fraction of the samples rejected, [0, 1]
   plan_grid_mm: 20               # candidate grid spacing of `cdpr calibrate plan`, mm
+  self_calibration: report       # the drift monitor's self-calibration: report (drift status only) | apply (at the next rest)
 
 servo:
   # calibrate: at every pose, also hang the robot on its upper cables with the lower ones paid out

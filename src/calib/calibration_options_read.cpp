@@ -29,6 +29,11 @@ void parse_calibration_section(YamlMap& m, CalibrationConfig& out) {
   m.read("max_residual_mm", out.max_residual_mm, Range{1e-6, 1e4});
   m.read("max_rejected_fraction", out.max_rejected_fraction, Range{0, 1});
   m.read("plan_grid_mm", out.plan_grid_mm, Range{1, 1000});
+  if (m.read("self_calibration", out.self_calibration)) {
+    if (out.self_calibration != "report" && out.self_calibration != "apply") {
+      m.fail("self_calibration", "expected one of report, apply; got '" + out.self_calibration + "'");
+    }
+  }
   if (out.max_residual_mm < out.max_rms_mm) {
     m.fail(m.has("max_residual_mm") ? "max_residual_mm" : "max_rms_mm",
            "max_residual_mm must be at least max_rms_mm");

@@ -76,4 +76,38 @@ SelfCalibration self_calibration(const DriftMonitor& monitor, const SelfCalibrat
   return out;
 }
 
+GeometryCalibration as_geometry_calibration(const SelfCalibration& self, const std::optional<GeometrySigma>& previous) {
+  GeometryCalibration g;
+  if (!self.usable || !self.model) {
+    g.message = self.message;
+    g.reasons.push_back(self.message);
+    return g;
+  }
+  const RobotModel& m = *self.model;
+  g.usable = true;
+  g.mode = "self-calibration";
+  g.message = self.message;
+  g.robot = m.robot();
+  g.drives = m.drives();
+  std::array<double, kCables> l0{};
+  for (int i = 0; i < kCables; ++i) l0[static_cast<std::size_t>(i)] = m.length_at_zero_steps_mm()[i];
+  g.drives.length_at_zero_steps_mm = l0;
+  GeometrySigma sigma = previous.value_or(GeometrySigma{});
+  const DriftParameter& d = self.changed;
+  for (int c = 0; c < d.dimension; ++c) {
+    const int j = d.first_parameter + c;
+    if (j < kDriftFirstDiameter) {
+      sigma.length_at_zero_steps_mm[static_cast<std::size_t>(j)] = d.sigma[c];
+    } else if (j < kDriftFirstAnchor) {
+      const auto k = static_cast<std::size_t>(j - kDriftFirstDiameter);
+      sigma.effective_diameter_mm[k] = (*g.drives.effective_diameter_mm)[k] * d.sigma[c] / 100.0;
+    } else {
+      sigma.anchors_mm[static_cast<std::size_t>((j - kDriftFirstAnchor) / 2)][(j - kDriftFirstAnchor) % 2] = d.sigma[c];
+    }
+  }
+  g.sigma = sigma;
+  g.termination = "drift monitor";
+  return g;
+}
+
 }  // namespace cdpr::calib

@@ -463,6 +463,24 @@ void Controller::on_written(const Result<void>& result) {
   apply_calibration(std::move(*estimate));
 }
 
+bool Controller::adopt_calibration(const calib::GeometryCalibration& calibration) {
+  if (!calibration.usable || phase_ != Phase::none || status_.active_id != 0) return false;
+  if (status_.mode != Mode::idle && status_.mode != Mode::holding) return false;
+  auto estimate = RobotModel::create(calibration.robot, calibration.drives);
+  if (!estimate) return false;
+  last_calibration_ = calibration;
+  use_model(std::move(*estimate));
+  ++status_.calibration_generation;
+  // Nothing waits for the file: the model is already in use, and a failed write leaves the
+  // previous file (the next calibration or self-calibration writes it again).
+  if (!calibration_out_.empty()) {
+    if (auto text = calib::format_calibration_yaml(calibration)) {
+      requests_.calibration = FileWriteRequest{++last_request_id_, calibration_out_, std::move(*text)};
+    }
+  }
+  return true;
+}
+
 void Controller::apply_calibration(RobotModel estimate) {
   use_model(std::move(estimate));
   status_.homed = false;

@@ -36,7 +36,7 @@ CalibrationSample calibration_sample(const control::Controller& ctl, std::string
   s.robot = ctl.model().robot();
   s.drives = ctl.model().drives();
   for (int i = 0; i < kCables; ++i) s.length_at_zero_steps_mm[static_cast<std::size_t>(i)] = ctl.model().length_at_zero_steps_mm()[i];
-  if (const auto& cal = ctl.last_calibration(); cal && s.source == "calibrated") {
+  if (const auto& cal = ctl.last_calibration(); cal && (s.source == "calibrated" || s.source == "self-calibration")) {
     if (!applied) {
       s.robot = cal->robot;
       s.drives = cal->drives;
@@ -150,6 +150,7 @@ void ControlStage::push_state(const control::ControllerStatus& st, std::int64_t 
 void ControlStage::step(std::int64_t now_ns) {
   const double now_s = static_cast<double>(now_ns) * 1e-9;
   take_commands(now_s);
+  adopt_self_calibration();
   input_.now_s = now_s;
   input_.latest = *p_.measurement.read().value;
   const bool new_frame = input_.latest.generation != used_generation_;
@@ -163,6 +164,21 @@ void ControlStage::step(std::int64_t now_ns) {
   // At the state rate, and at once on the tick that first used a new frame: a client sees a
   // measurement's effect without waiting up to a state period for it.
   if (ticks_++ % state_every_ == 0 || new_frame) push_state(st, now_ns);
+}
+
+void ControlStage::adopt_self_calibration() {
+  if (!self_calibration_pending_ && p_.self_calibrations.try_pop(self_calibration_)) {
+    self_calibration_pending_ = self_calibration_.usable;
+    self_calibration_generation_ = ctl_.status().calibration_generation;
+  }
+  if (!self_calibration_pending_) return;
+  if (ctl_.status().calibration_generation != self_calibration_generation_) {
+    self_calibration_pending_ = false;  // a calibration came first: this one corrected the old model
+    return;
+  }
+  if (!ctl_.adopt_calibration(self_calibration_)) return;  // busy: at the next rest
+  self_calibration_pending_ = false;
+  (void)p_.calibrations.try_push(calibration_sample(ctl_, "self-calibration", true, ""));
 }
 
 bool ControlStage::shutdown_step(std::int64_t now_ns) {

@@ -56,10 +56,10 @@ void DriftStage::on_state(const StateSample& s, double t_s) {
     self_calibration_.reset();
     return;
   }
-  // Report only: the operator recalibrates or applies it (the daemon does not change its model
-  // on its own yet).
+  // What the estimate supports; whether it is applied is the daemon's choice
+  // (calibration.self_calibration).
   self_calibration_ = calib::self_calibration(*monitor_);
-  status_ += self_calibration_->usable ? "; " + self_calibration_->message + " (not applied)"
+  status_ += self_calibration_->usable ? "; " + self_calibration_->message
                                        : "; no self-calibration: " + self_calibration_->message;
 }
 

@@ -256,6 +256,7 @@ class Telemetry {
       }
       publish_sim_truth();
       drift_.on_state(state_, static_cast<double>(state_.utime) * 1e-6);
+      offer_self_calibration();
     }
     while (p_.landmarks.try_pop(lm_)) {
       fill(landmarks_msg_, lm_);
@@ -273,10 +274,21 @@ class Telemetry {
   /// geometry is not: before a calibration the model error is the calibration's job.
   void watch_drift_of(const CalibrationSample& c) {
     if (c.source == "nominal") return;
+    sigma_ = c.sigma;
+    offered_ = false;
     DrivesConfig drives = c.drives;
     drives.length_at_zero_steps_mm = c.length_at_zero_steps_mm;
     auto model = RobotModel::create(c.robot, drives);
     if (model) drift_.on_calibration(*model, c.source);
+  }
+
+  /// calibration.self_calibration apply: a usable self-calibration goes to the control thread
+  /// once; it comes back as an applied calibration, and the monitor starts over from it.
+  void offer_self_calibration() {
+    if (offered_ || d_.cfg.calibration.self_calibration != "apply") return;
+    const auto& sc = drift_.self_calibration();
+    if (!sc || !sc->usable) return;
+    offered_ = p_.self_calibrations.try_push(calib::as_geometry_calibration(*sc, sigma_));
   }
 
   /// On the simulator, where the robot really is, beside every state (read now, so the client
@@ -358,6 +370,8 @@ class Telemetry {
   AckSample ack_;
   CalibrationSample cal_;
   DriftStage drift_;
+  std::optional<calib::GeometrySigma> sigma_;  ///< of the calibration the monitor watches
+  bool offered_ = false;                       ///< its self-calibration went to the control thread
   std::optional<cdpr::calibration_t> applied_cal_;
 };
 

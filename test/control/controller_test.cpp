@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <fstream>
+#include <sstream>
 #include <random>
 #include <thread>
 
@@ -12,6 +14,7 @@
 #include "cdpr/control/controller.hpp"
 #include "cdpr/runtime/controller_worker.hpp"
 #include "board_double.hpp"
+#include "support/temp_dir.hpp"
 
 namespace cdpr::control {
 namespace {
@@ -125,6 +128,46 @@ TEST(Controller, HomingReachesHomeAndReportsIterations) {
   std::printf("[ measured ] homing: %d iterations, errors", s.homing.iterations);
   for (int i = 0; i < s.homing.iterations; ++i) std::printf(" %.3f", s.homing.error_mm[static_cast<std::size_t>(i)]);
   std::printf(" mm; final true error %.3f mm\n", (rig.true_pose() - rig.nominal.home_mm()).norm());
+}
+
+// A calibration made elsewhere (the drift monitor's self-calibration) replaces the model only at
+// rest with no command running, and is written like an applied calibration.
+TEST(Controller, AdoptsACalibrationOnlyAtRest) {
+  Rig rig(false);
+  test::TempDir dir("cdpr_adopt_");
+  ASSERT_FALSE(dir.path().empty());
+  const std::string cal_path = (dir / "calibration.yaml").string();
+  rig.ctl = std::make_unique<Controller>(controller_options(rig.cfg), rig.nominal, rig.board, cal_path);
+  for (int i = 0; i < 50; ++i) rig.step();
+  calib::GeometryCalibration g;
+  g.usable = true;
+  g.mode = "self-calibration";
+  g.robot = rig.nominal.robot();
+  g.drives = rig.nominal.drives();
+  std::array<double, 4> l0{};
+  for (int i = 0; i < 4; ++i) l0[static_cast<std::size_t>(i)] = rig.nominal.length_at_zero_steps_mm()[i];
+  l0[2] += 0.5;
+  g.drives.length_at_zero_steps_mm = l0;
+  g.sigma = calib::GeometrySigma{};
+  ASSERT_TRUE(rig.send(1, "goto", {500, 420}).accepted);
+  for (int i = 0; i < 20; ++i) rig.step();
+  ASSERT_NE(rig.ctl->status().finished_id, 1) << "still moving";
+  EXPECT_FALSE(rig.ctl->adopt_calibration(g)) << "never while a command runs";
+  EXPECT_EQ(rig.ctl->status().calibration_generation, 0u);
+  ASSERT_TRUE(rig.run_until_finished(1));
+  calib::GeometryCalibration unusable = g;
+  unusable.usable = false;
+  EXPECT_FALSE(rig.ctl->adopt_calibration(unusable));
+  const MotorSteps held = rig.ctl->status().commanded_steps;
+  ASSERT_TRUE(rig.ctl->adopt_calibration(g));
+  EXPECT_EQ(rig.ctl->status().calibration_generation, 1u);
+  EXPECT_NEAR(rig.ctl->model().length_at_zero_steps_mm()[2], l0[2], 1e-12);
+  for (int i = 0; i < 20; ++i) rig.step();
+  EXPECT_EQ(rig.ctl->status().commanded_steps, held) << "the motors stay where they are";
+  std::ifstream f(cal_path);
+  std::stringstream text;
+  text << f.rdbuf();
+  EXPECT_NE(text.str().find("mode: self-calibration"), std::string::npos) << text.str();
 }
 
 // While moving the servo learns only the error across the path; along a long goto the model's

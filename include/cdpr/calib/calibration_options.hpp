@@ -40,6 +40,9 @@ struct CalibrationConfig {
   double max_rejected_fraction = 0.25;
   /// Candidate spacing of `cdpr calibrate plan`, mm.
   double plan_grid_mm = 20.0;
+  /// What the daemon does with the drift monitor's self-calibration: report (in the drift status
+  /// only) or apply (at the next rest, written like a calibration).
+  std::string self_calibration = "report";
 };
 
 void parse_calibration_section(YamlMap& m, CalibrationConfig& out);

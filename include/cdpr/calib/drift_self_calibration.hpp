@@ -8,6 +8,7 @@
 #include <string>
 
 #include "cdpr/calib/drift_monitor.hpp"
+#include "cdpr/calib/geometry_calibration.hpp"
 
 namespace cdpr::calib {
 
@@ -38,5 +39,10 @@ struct SelfCalibrationOptions {
 /// applied to the monitor's model. Not usable while the verdict is fine, when the camera (not
 /// the robot) moved, or when the change is not determined well enough.
 SelfCalibration self_calibration(const DriftMonitor& monitor, const SelfCalibrationOptions& options = {});
+
+/// A usable self-calibration as a geometry calibration result (the calibration file, the
+/// CDPR_CALIBRATION message): the corrected geometry, mode "self-calibration", the previous
+/// calibration's 1-sigma (zeros when none) with the changed parameters' own.
+GeometryCalibration as_geometry_calibration(const SelfCalibration& self, const std::optional<GeometrySigma>& previous);
 
 }  // namespace cdpr::calib

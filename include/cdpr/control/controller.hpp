@@ -189,6 +189,12 @@ class Controller {
 
   const ControllerStatus& status() const { return status_; }
   const RobotModel& model() const { return model_; }
+  /// A calibration made elsewhere (the drift monitor's self-calibration), applied now if the
+  /// robot is at rest with no command running: the model is replaced (the motors stay where they
+  /// are), the generation increases and the file is written in the background. Returns false,
+  /// changing nothing, while busy (the caller offers it again on a later tick) or when the
+  /// result is unusable.
+  bool adopt_calibration(const calib::GeometryCalibration& calibration);
   /// The last geometry calibration run (applied or not).
   const std::optional<calib::GeometryCalibration>& last_calibration() const { return last_calibration_; }
   const MotionLoop& motion() const { return loop_; }

@@ -35,6 +35,9 @@ class ControlStage {
   void take_commands(double now_s);
   void report_finished(const control::ControllerStatus& st);
   void push_state(const control::ControllerStatus& st, std::int64_t t0_ns);
+  /// The drift monitor's self-calibration, applied at the first rest with no command running;
+  /// dropped when another calibration was applied first.
+  void adopt_self_calibration();
 
   control::MotionLink& link_;
   Pipeline& p_;
@@ -51,6 +54,9 @@ class ControlStage {
   std::uint64_t calibration_generation_ = 0;
   control::CommandKind active_kind_ = control::CommandKind::stop;
   std::int64_t shutdown_deadline_ns_ = -1;
+  calib::GeometryCalibration self_calibration_;
+  bool self_calibration_pending_ = false;
+  std::uint64_t self_calibration_generation_ = 0;  ///< the model generation it corrects
 };
 
 }  // namespace cdpr::runtime

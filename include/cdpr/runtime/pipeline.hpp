@@ -39,6 +39,8 @@ struct Pipeline {
   SpscQueue<AckSample> acks{128};                 ///< control -> telemetry
   SpscQueue<CalibrationSample> calibrations{8};   ///< control -> telemetry
   SpscQueue<control::ControllerCommand> commands{64};      ///< telemetry -> control
+  /// telemetry -> control: the drift monitor's self-calibration (calibration.self_calibration: apply)
+  SpscQueue<calib::GeometryCalibration> self_calibrations{2};
   /// Per frame handle: when the capture thread pushed it (written before the push, read after
   /// the pop: the ring orders them).
   std::array<std::int64_t, io::FramePool::kMaxBuffers> handed_ns{};

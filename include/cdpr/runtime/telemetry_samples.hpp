@@ -85,7 +85,7 @@ struct AckSample {
 
 /// Control thread -> CDPR_CALIBRATION, when the geometry in use changes or a calibration ends.
 struct CalibrationSample {
-  std::string source;  ///< nominal | file:<path> | calibrated
+  std::string source;  ///< nominal | file:<path> | calibrated | self-calibration
   bool applied = true;
   std::string reason;
   RobotConfig robot;
