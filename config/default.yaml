@@ -169,6 +169,10 @@ sim:
     effective_diameter_mm: [0, 0, 0, 0]                    # true winding diameters, mm; all 0 = nominal
     zero_length_error_mm: [0, 0, 0, 0]                     # added to the lengths at motor position 0, mm
     cable_stiffness_N_per_mm: 500                          # slack/stretch model, N/mm, default 500
+  # Changes of the true robot over time (the drift monitor's test), seconds after the simulator
+  # started: creep {cable, mm, at_s, duration_s}, slip {cable, mm, at_s}, drum {cable, percent, at_s},
+  # anchor {anchor, mm: [x, y], at_s}; e.g. - {kind: slip, cable: 2, mm: 0.5, at_s: 120}
+  faults: []
   camera:
     # The simulated webcam (capture.source sim): renders the TRUE effector pose as a 1920x1080
     # MJPEG frame (4:2:0) that the vision code measures like a real camera's.

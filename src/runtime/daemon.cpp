@@ -90,7 +90,8 @@ Eigen::Vector2d sim_true_pose(Daemon::Impl& d) {
   }
   // Callers: the camera and the lcm thread; each keeps its previous pose as its first guess.
   static thread_local Eigen::Vector2d guess = d.sim_robot->truth().home_mm();
-  const sim::SimRobotPose p = d.sim_robot->pose_for_steps(steps, guess);
+  const double t_s = static_cast<double>(io::monotonic_now_ns() - d.sim_start_ns) * 1e-9;
+  const sim::SimRobotPose p = d.sim_robot->pose_for_steps(steps, guess, t_s);
   guess = p.pose_mm;
   return p.pose_mm;
 }
@@ -152,6 +153,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
     auto robot = sim::SimRobot::create(sim_nominal_robot(cfg), sim_nominal_drives(cfg), cfg.sim);
     if (!robot) return fail("simulated robot: " + robot.error().message);
     d->sim_robot = std::make_unique<sim::SimRobot>(std::move(*robot));
+    d->sim_start_ns = io::monotonic_now_ns();
     sim::GrblSimOptions so = sim::grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);
     so.seed = cfg.sim.seed;
     auto sim = sim::GrblSim::start(so);

@@ -71,6 +71,7 @@ struct Daemon::Impl {
   // Simulated robot (board.port: sim).
   std::unique_ptr<sim::GrblSim> sim_board;
   std::unique_ptr<sim::SimRobot> sim_robot;
+  std::int64_t sim_start_ns = 0;  ///< when the simulated robot started: sim.faults' clock
 
   // Hardware and bus.
   std::unique_ptr<io::GrblLink> link;

@@ -10,6 +10,39 @@ const std::array<const char*, 7>& sim_camera_scenes() {
   return all;
 }
 
+namespace {
+
+SimFault parse_fault(YamlMap& f) {
+  SimFault out;
+  std::string kind;
+  f.require("kind", kind);
+  if (kind == "creep") {
+    out.kind = SimFault::Kind::creep;
+  } else if (kind == "slip") {
+    out.kind = SimFault::Kind::slip;
+  } else if (kind == "drum") {
+    out.kind = SimFault::Kind::drum;
+  } else if (kind == "anchor") {
+    out.kind = SimFault::Kind::anchor;
+  } else {
+    f.fail("kind", "expected one of creep, slip, drum, anchor; got '" + kind + "'");
+  }
+  f.require(out.kind == SimFault::Kind::anchor ? "anchor" : "cable", out.index, Range{0, kCables - 1});
+  f.require("at_s", out.at_s, Range{0, 1e7});
+  if (out.kind == SimFault::Kind::creep) f.require("duration_s", out.duration_s, Range{1e-3, 1e7});
+  if (out.kind == SimFault::Kind::anchor) {
+    f.require("mm", out.amount, Range{-100, 100});
+  } else if (out.kind == SimFault::Kind::drum) {
+    f.require("percent", out.amount.x(), Range{-10, 10});
+  } else {
+    f.require("mm", out.amount.x(), Range{-100, 100});
+  }
+  f.finish();
+  return out;
+}
+
+}  // namespace
+
 void parse_sim_section(YamlMap& m, SimConfig& out) {
   int seed = static_cast<int>(out.seed);
   if (m.read("seed", seed, Range{0, 2147483647})) out.seed = static_cast<std::uint64_t>(seed);
@@ -37,6 +70,10 @@ void parse_sim_section(YamlMap& m, SimConfig& out) {
     g->read("zero_length_error_mm", out.true_geometry.zero_length_error_mm, Range{-100, 100});
     g->read("cable_stiffness_N_per_mm", out.true_geometry.cable_stiffness_N_per_mm, Range{1, 1e7});
     g->finish();
+  }
+  if (m.has("faults")) {
+    out.faults.clear();
+    for (auto& f : m.map_list("faults")) out.faults.push_back(parse_fault(f));
   }
   if (auto c = m.map("camera")) {
     if (c->read("scene", out.camera.scene)) {

@@ -144,5 +144,48 @@ TEST(SimRobot, ACalibrationFileDoesNotMoveTheSimulatedRobot) {
   }
 }
 
+// sim.faults change the true robot at their times: a slip and an anchor at once, a drum from
+// then on, a creep linearly over its duration; before them the robot is the fault-free one.
+TEST(SimRobot, FaultsChangeTheTrueRobotAtTheirTimes) {
+  const Config cfg = parse_config(std::string(kBase) + R"(sim:
+  faults:
+    - {kind: slip, cable: 2, mm: 0.5, at_s: 100}
+    - {kind: anchor, anchor: 3, mm: [1, -0.5], at_s: 200}
+    - {kind: drum, cable: 0, percent: 0.3, at_s: 300}
+    - {kind: creep, cable: 1, mm: 1.0, at_s: 400, duration_s: 1200}
+)", "t.yaml");
+  ASSERT_EQ(cfg.sim.faults.size(), 4u);
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  ASSERT_TRUE(sim) << sim.error().message;
+  const RobotModel& base = sim->truth();
+  const MotorSteps steps = sim->nominal().steps_for_pose(Eigen::Vector2d(380, 520));
+  const CableLengths before = sim->paid_out_mm(steps, 99.9);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(before[i], base.lengths_for_steps(steps)[i], 1e-9);
+  EXPECT_NEAR(sim->paid_out_mm(steps, 100.0)[2] - before[2], 0.5, 1e-9);
+  EXPECT_NEAR((sim->truth_at(250).robot().anchors_mm[3] - base.robot().anchors_mm[3] - Eigen::Vector2d(1, -0.5)).norm(), 0, 1e-9);
+  EXPECT_NEAR((*sim->truth_at(350).drives().effective_diameter_mm)[0] / (*base.drives().effective_diameter_mm)[0], 1.003, 1e-12);
+  EXPECT_NEAR(sim->paid_out_mm(steps, 1000.0)[1] - sim->paid_out_mm(steps, 399.0)[1], 0.5, 1e-9);  // half way
+  EXPECT_NEAR(sim->paid_out_mm(steps, 5000.0)[1] - sim->paid_out_mm(steps, 399.0)[1], 1.0, 1e-9);  // done
+  // The pose follows: a lower cable paid out 0.5 mm further goes slack, and the platform hangs a
+  // little lower on the other three.
+  const Eigen::Vector2d p50 = sim->pose_for_steps(steps, base.home_mm(), 50).pose_mm;
+  const Eigen::Vector2d p150 = sim->pose_for_steps(steps, base.home_mm(), 150).pose_mm;
+  EXPECT_GT((p150 - p50).norm(), 0.02);
+  EXPECT_LT((p150 - p50).norm(), 0.5);
+  EXPECT_EQ(sim->pose_for_steps(steps, base.home_mm(), 50).pose_mm, sim->pose_for_steps(steps).pose_mm);
+}
+
+TEST(SimRobot, ABadFaultIsAConfigError) {
+  for (const char* bad : {"    - {kind: snap, cable: 2, mm: 0.5, at_s: 1}\n", "    - {kind: slip, cable: 4, mm: 0.5, at_s: 1}\n",
+                          "    - {kind: creep, cable: 1, mm: 1, at_s: 1}\n", "    - {kind: anchor, anchor: 0, mm: 1, at_s: 1}\n"}) {
+    try {
+      (void)parse_config(std::string(kBase) + "sim:\n  faults:\n" + bad, "t.yaml");
+      ADD_FAILURE() << "accepted: " << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("sim.faults[0]"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cdpr

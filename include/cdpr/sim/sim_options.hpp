@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -50,11 +51,25 @@ struct SimCameraConfig {
   double latency_s = 0.0;   ///< extra delay between exposure and delivery, s, [0, 10]
 };
 
+/// A change of the hidden true robot while the simulator runs (what the drift monitor must find):
+/// creep (a zero length growing linearly over duration_s), slip (a zero length jumping), drum
+/// (a winding diameter changing by a percentage: the cable wound onto another layer), anchor (a
+/// pulley moving by (x, y) mm).
+struct SimFault {
+  enum class Kind { creep, slip, drum, anchor };
+  Kind kind = Kind::slip;
+  int index = 0;                 ///< the cable (creep, slip, drum) or the anchor (0-3)
+  double at_s = 0;               ///< when it starts, seconds after the simulator started
+  double duration_s = 0;         ///< creep: reaches its amount this long after at_s
+  Eigen::Vector2d amount{0, 0};  ///< mm (creep, slip: x), % (drum: x), mm (anchor: x, y)
+};
+
 struct SimConfig {
   std::uint64_t seed = 1;
   SimBoardConfig board;
   SimTrueGeometry true_geometry;
   SimCameraConfig camera;
+  std::vector<SimFault> faults;
 };
 
 /// The scene names sim.camera.scene accepts (the frame-set categories), in order.
