@@ -39,12 +39,27 @@ SelfCalibration self_calibration(const DriftMonitor& monitor, const SelfCalibrat
     out.message = "nothing to correct: the drift monitor finds no change";
     return out;
   }
-  out.changed = r.named.front();
-  const DriftParameter& d = out.changed;
-  if (d.first_parameter >= kDriftFirstCamera) {
-    out.message = "the camera moved, not the robot: " + d.name + "; refit the fixed landmarks or recalibrate";
+  // A zero length, the opposite cable's, an anchor along the cable and the camera move the
+  // measured pose almost alike where the robot works: the best robot parameter is taken when it
+  // explains the change nearly as well as the camera (the camera is measured against the fixed
+  // landmarks, so a camera that moved shows as a change only until their next refit).
+  const DriftParameter* robot_best = nullptr;
+  for (const DriftParameter& p : r.named) {
+    if (p.first_parameter < kDriftFirstCamera) {
+      robot_best = &p;
+      break;
+    }
+  }
+  const DriftParameter& top = r.named.front();
+  const bool robot_explains = robot_best != nullptr &&
+                              robot_best->score * robot_best->score >= options.min_explained_fraction * top.score * top.score;
+  if (!robot_explains) {
+    out.changed = top;
+    out.message = "the camera moved, not the robot: " + top.name + "; refit the fixed landmarks or recalibrate";
     return out;
   }
+  out.changed = *robot_best;
+  const DriftParameter& d = out.changed;
   // Judged on its largest component (the other of a pair may be near zero).
   const int c = d.dimension == 2 && std::abs(d.change.y()) > std::abs(d.change.x()) ? 1 : 0;
   const double size = std::abs(d.change[c]);

@@ -29,15 +29,21 @@ struct SelfCalibration {
 struct SelfCalibrationOptions {
   /// The change's 1-sigma may be at most this fraction of the change itself.
   double max_relative_sigma = 0.25;
+  /// The robot parameter changed must explain at least this fraction of what the best-named
+  /// parameter explains (chi-square), else the camera is taken to have moved.
+  double min_explained_fraction = 0.99;
   /// Larger changes are not corrected in passing (something broke: recalibrate).
   double max_length_change_mm = 5.0;
   double max_diameter_change_percent = 1.0;
   double max_anchor_change_mm = 5.0;
 };
 
-/// The self-calibration the monitor's current report supports: the best-named group's change
-/// applied to the monitor's model. Not usable while the verdict is fine, when the camera (not
-/// the robot) moved, or when the change is not determined well enough.
+/// The self-calibration the monitor's current report supports: the best-named robot parameter
+/// group's change applied to the monitor's model. Parameters that move the pose alike where the
+/// robot rested (a zero length, the opposite cable's, an anchor along the cable) are told apart
+/// only by rests spread over the workspace: the correction is right where the robot works. Not
+/// usable while the verdict is fine, when the camera explains the change clearly better than
+/// any robot parameter, or when the change is not determined well enough.
 SelfCalibration self_calibration(const DriftMonitor& monitor, const SelfCalibrationOptions& options = {});
 
 /// A usable self-calibration as a geometry calibration result (the calibration file, the
