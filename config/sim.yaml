@@ -108,13 +108,17 @@ calibration:
 servo:
   # calibrate: at every pose, also hang the robot on its upper cables with the lower ones paid out
   # 20 mm (known slack, so those samples are exactly explained whatever the model's error), then
-  # wind the lower cables in 5 mm beyond the model (taut, so the fit sees them). Measured on this
+  # wind the lower cables in 5 mm beyond the model (taut, so the fit sees them; the travel to a
+  # pose arrives in this state, measured first, then the hanging one). Measured on this
   # simulator: landing error 5.4 mm RMS / 11.9 mm max before, about 0.03 / 0.06 mm after.
   calibration_slack_mm: 20
   calibration_pull_mm: 5
-  # The moves into and out of those states at half the cable speed limit (the simulated plant
-  # does not swing; on a real robot the measurement after a move waits until frames agree).
-  calibration_cable_speed_mm_s: 75
+  # The move into the hanging state at the cable speed limit (the simulated plant does not
+  # swing; on a real robot the measurement after a move waits until frames agree).
+  calibration_cable_speed_mm_s: 150
+  # The travel between poses at the cable speed limit (the planner caps the Cartesian speed
+  # at motion.max_cable_speed_mm_s, so no cable exceeds it); no path is followed there.
+  calibration_travel_speed_mm_s: 150
 
 board:
   # The grbl 1.1 motion board (grbl, grblHAL, FluidNC) on a serial port: cdpr board, the daemon.
@@ -166,7 +170,7 @@ sim:
     # MJPEG frame (4:2:0) that the vision code measures like a real camera's.
     scene: clean                 # camera, placement and optics of a frame-set category: clean | noisy | distortion | tilt | distractors | dim | parallax
     jpeg_quality: 85             # JPEG quality, [1, 100]
-    rate_hz: 15                  # frame rate, Hz, (0, 1000]
+    rate_hz: 30                  # frame rate, Hz, (0, 1000]; a C920-class webcam's 1080p MJPEG rate
     latency_s: 0.0               # extra delay between exposure and delivery, s, [0, 10] (tests latency compensation)
 
 lcm:

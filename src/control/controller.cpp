@@ -190,6 +190,8 @@ Result<Path> Controller::plan_command(const ControllerCommand& cmd, const Eigen:
       samples_.clear();
       calibration_state_ = 0;
       calibration_returning_ = false;
+      lower_offset_mm_ = 0;
+      ramp_to_mm_ = arrival_offset_mm();
       return make_line(from, calibration_poses_.front());
     }
     default:
@@ -206,6 +208,11 @@ Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& pat
   servo_during_move_ = will_servo;
   job_motion_ = cfg_.motion;
   if (const auto v = command_speed_mm_s(cmd)) job_motion_.max_speed_mm_s = *v;
+  // Calibration travels between poses where no path speed matters: up to its own speed (the
+  // planner still keeps every cable within motion.max_cable_speed_mm_s).
+  if (cmd.kind == CommandKind::calibrate && cfg_.servo.calibration_travel_speed_mm_s > 0) {
+    job_motion_.max_speed_mm_s = cfg_.servo.calibration_travel_speed_mm_s;
+  }
   // The job's state is set before the first move starts: a zero-length move ends at once.
   const Mode previous = status_.mode;
   status_.mode = mode;
@@ -221,6 +228,10 @@ Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& pat
   if (cmd.kind == CommandKind::go_to && will_servo) arrival_target_mm_ = Eigen::Vector2d(cmd.args[0], cmd.args[1]);
   status_.calibration_pose = 0;
   status_.calibration_poses = mode == Mode::calibrating ? static_cast<int>(calibration_poses_.size()) : 0;
+  if (mode == Mode::calibrating) {
+    status_.calibration_timing = CalibrationTiming{};
+    timed_until_s_ = now_s;
+  }
   if (auto r = start_move(path, now_s); !r) {
     status_.mode = previous;
     status_.active_id = 0;
@@ -236,6 +247,11 @@ Result<void> Controller::start_move(const Path& path, double now_s) {
   raw_move_ = false;
   trajectory_.emplace(std::move(*traj));
   trajectory_segments_ = trajectory_->segments();
+  if (ramp_to_mm_ && status_.mode == Mode::calibrating) {
+    ramp_lower_cables(trajectory_segments_, lower_offset_mm_, *ramp_to_mm_);
+    lower_offset_mm_ = *ramp_to_mm_;
+  }
+  ramp_to_mm_.reset();
   to_board_axes(trajectory_segments_);
   segments_ = trajectory_segments_;
   applied_correction_.assign(segments_.size(), Eigen::Vector2d::Zero());
@@ -259,20 +275,41 @@ Result<void> Controller::start_move(const Path& path, double now_s) {
   if (auto r = loop_.start(segments_); !r) return r;
   move_start_s_ = now_s;
   phase_ = Phase::streaming;
+  if (status_.mode == Mode::calibrating) ++status_.calibration_timing.moves;
   return {};
 }
 
-MotorSteps Controller::lower_cables_moved(double delta_mm) const {
-  const Eigen::Vector2d pose = status_.commanded_mm;
-  MotorSteps steps = model_.steps_for_pose(pose);
+bool Controller::lower_cable(int i) const {
   double mean_y = 0;
   for (const auto& a : model_.robot().anchors_mm) mean_y += a.y() / kCables;
-  CableLengths l = model_.lengths_mm(pose);
+  return model_.robot().anchors_mm[static_cast<std::size_t>(i)].y() > mean_y;  // +y is down
+}
+
+MotorSteps Controller::lower_cables_moved(double delta_mm) const {
+  CableLengths l = model_.lengths_mm(status_.commanded_mm);
   for (int i = 0; i < kCables; ++i) {
-    if (model_.robot().anchors_mm[static_cast<std::size_t>(i)].y() > mean_y) l[i] += delta_mm;  // +y is down
+    if (lower_cable(i)) l[i] += delta_mm;
   }
-  steps = model_.steps_for_lengths(l);
-  return steps;
+  return model_.steps_for_lengths(l);
+}
+
+double Controller::arrival_offset_mm() const {
+  return cfg_.servo.calibration_slack_mm > 0 ? -cfg_.servo.calibration_pull_mm : 0.0;
+}
+
+void Controller::ramp_lower_cables(std::vector<CableSegment>& segments, double from_mm, double to_mm) const {
+  if (segments.empty() || (from_mm == 0 && to_mm == 0)) return;
+  const double total_s = segments.back().end_time_s;
+  for (CableSegment& s : segments) {
+    // Linear in time over the whole move: the extra cable rate stays |to - from| / duration.
+    const double f = total_s > 0 ? s.end_time_s / total_s : 1.0;
+    CableLengths l = s.lengths_mm;
+    for (int i = 0; i < kCables; ++i) {
+      if (lower_cable(i)) l[i] += from_mm + f * (to_mm - from_mm);
+    }
+    s.steps = model_.steps_for_lengths(l);
+    s.lengths_mm = model_.lengths_for_steps(s.steps);
+  }
 }
 
 Result<void> Controller::start_cable_move(const MotorSteps& target, double now_s) {
@@ -306,6 +343,7 @@ Result<void> Controller::start_cable_move(const MotorSteps& target, double now_s
   if (auto r = loop_.start(segments_); !r) return r;
   move_start_s_ = now_s;
   phase_ = Phase::streaming;
+  if (status_.mode == Mode::calibrating) ++status_.calibration_timing.cable_moves;
   return {};
 }
 
@@ -348,8 +386,32 @@ void Controller::sync_pose_from_board() {
   pose_synced_ = true;
 }
 
+void Controller::account_calibration_time(double now_s) {
+  // The interval since the last tick is charged to the phase that last tick left running.
+  const double dt = std::max(0.0, now_s - timed_until_s_);
+  timed_until_s_ = now_s;
+  CalibrationTiming& t = status_.calibration_timing;
+  switch (phase_) {
+    case Phase::streaming:
+      (raw_move_ ? t.cable_s : t.travel_s) += dt;
+      break;
+    case Phase::settling:
+    case Phase::measuring:
+      t.rest_s += dt;
+      break;
+    case Phase::solving:
+    case Phase::writing:
+      t.solve_s += dt;
+      break;
+    default:
+      t.other_s += dt;
+      break;
+  }
+}
+
 ControllerOutput Controller::tick(const ControllerInput& in) {
   const double now_s = in.now_s;
+  if (status_.mode == Mode::calibrating) account_calibration_time(now_s);
   const EffectorMeasurement& m = in.latest;
   const bool fresh = m.generation != status_.measurement_generation;
   if (fresh) {
@@ -535,15 +597,9 @@ void Controller::after_move(double now_s) {
         start_solve();
         break;
       }
-      // Arrived at a pose: with calibration_slack_mm the first state measured is the hanging one.
-      if (!raw_move_ && cfg_.servo.calibration_slack_mm > 0) {
-        calibration_state_ = 1;
-        if (auto r = start_cable_move(lower_cables_moved(cfg_.servo.calibration_slack_mm), now_s); !r) {
-          status_.mode = Mode::holding;
-          finish(false, "calibration: " + r.error().message);
-        }
-        break;
-      }
+      // Arrived at a pose: with calibration_slack_mm the travel ended with the lower cables
+      // already pulled (its cable ramp), so that state is measured first, then the hanging one.
+      if (!raw_move_ && cfg_.servo.calibration_slack_mm > 0) calibration_state_ = 2;
       begin_measurement(now_s);
       break;
     case Mode::homing:
@@ -586,6 +642,7 @@ bool Controller::collect_measurement(const EffectorMeasurement& m, double now_s,
   if (cfg_.servo.settle_tolerance_sigma > 0 && m.frame_time_s >= rest_from_s_ && rest_.add(m.pose_mm, frame_sigma)) {
     mean = rest_.mean();
     sigma = rest_.sigma();
+    if (status_.mode == Mode::calibrating) status_.calibration_timing.frames += rest_.frames();
     return true;
   }
   // The fixed wait (and the fallback when frames keep disagreeing): frames taken after settle_s.
@@ -595,6 +652,7 @@ bool Controller::collect_measurement(const EffectorMeasurement& m, double now_s,
   ++measure_count_;
   if (measure_count_ < cfg_.servo.frames_per_measurement) return false;
   mean = measure_sum_ / measure_count_;
+  if (status_.mode == Mode::calibrating) status_.calibration_timing.frames += measure_count_;
   sigma = sigma_sum_ / measure_count_ / std::sqrt(static_cast<double>(measure_count_));
   return true;
 }
@@ -664,6 +722,7 @@ void Controller::homing_measured(const Eigen::Vector2d& mean, double sigma, bool
 }
 
 void Controller::calibration_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s) {
+  ++status_.calibration_timing.measurements;
   calib::CalibrationSample s;
   s.steps = status_.commanded_steps;
   if (found) {
@@ -679,9 +738,11 @@ void Controller::calibration_measured(const Eigen::Vector2d& mean, double sigma,
     }
   }
   samples_.push_back(s);
-  if (calibration_state_ == 1) {
-    calibration_state_ = 2;
-    if (auto r = start_cable_move(lower_cables_moved(-cfg_.servo.calibration_pull_mm), now_s); !r) {
+  if (calibration_state_ == 2) {
+    // Pulled (or at the model's lengths without a pull): now pay the lower cables out to hang.
+    calibration_state_ = 1;
+    lower_offset_mm_ = cfg_.servo.calibration_slack_mm;
+    if (auto r = start_cable_move(lower_cables_moved(lower_offset_mm_), now_s); !r) {
       status_.mode = Mode::holding;
       finish(false, "calibration: " + r.error().message);
     }
@@ -692,6 +753,7 @@ void Controller::calibration_measured(const Eigen::Vector2d& mean, double sigma,
   const auto next = static_cast<std::size_t>(status_.calibration_pose);
   if (next < calibration_poses_.size()) {
     servo_during_move_ = false;
+    ramp_to_mm_ = arrival_offset_mm();  // out of the hanging state on the way
     if (auto r = start_move(make_line(status_.commanded_mm, calibration_poses_[next]), now_s); !r) {
       status_.mode = Mode::holding;
       finish(false, "calibration: " + r.error().message);
@@ -703,6 +765,7 @@ void Controller::calibration_measured(const Eigen::Vector2d& mean, double sigma,
   // start.
   servo_during_move_ = false;
   calibration_returning_ = true;
+  ramp_to_mm_ = 0.0;  // home at the model's lengths
   if (auto r = start_move(make_line(status_.commanded_mm, model_.home_mm()), now_s); !r) {
     calibration_returning_ = false;
     start_solve();

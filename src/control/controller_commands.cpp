@@ -19,6 +19,16 @@ const char* to_string(Mode m) {
   return "?";
 }
 
+std::string describe(const CalibrationTiming& t) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "%.1f s: travel %.1f s (%d moves), cable moves %.1f s (%d), at rest %.1f s (%d measurements, %d frames), "
+                "solve %.1f s, other %.1f s",
+                t.total_s(), t.travel_s, t.moves, t.cable_s, t.cable_moves, t.rest_s, t.measurements, t.frames, t.solve_s,
+                t.other_s);
+  return buf;
+}
+
 namespace {
 struct CommandSpec {
   const char* name;

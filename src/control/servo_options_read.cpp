@@ -20,6 +20,7 @@ void parse_servo_section(YamlMap& m, ServoConfig& out) {
   m.read("calibration_slack_mm", out.calibration_slack_mm, Range{0, 500});
   m.read("calibration_pull_mm", out.calibration_pull_mm, Range{0, 100});
   m.read("calibration_cable_speed_mm_s", out.calibration_cable_speed_mm_s, Range{0, 10000});
+  m.read("calibration_travel_speed_mm_s", out.calibration_travel_speed_mm_s, Range{0, 10000});
   m.finish();
 }
 

@@ -98,7 +98,9 @@ void ControlStage::report_finished(const control::ControllerStatus& st) {
     (void)p_.acks.try_push(std::move(a));
     if (active_kind_ == control::CommandKind::calibrate) {
       const bool applied = st.calibration_generation != calibration_generation_;
-      (void)p_.calibrations.try_push(calibration_sample(ctl_, "calibrated", applied, applied ? "" : st.finished_reason));
+      CalibrationSample c = calibration_sample(ctl_, "calibrated", applied, applied ? "" : st.finished_reason);
+      c.timing = st.calibration_timing;
+      (void)p_.calibrations.try_push(std::move(c));
     }
   }
   calibration_generation_ = st.calibration_generation;

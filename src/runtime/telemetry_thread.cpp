@@ -262,6 +262,8 @@ class Telemetry {
       (void)publish_message(*d_.bus, io::kLandmarksChannel, landmarks_msg_, scratch_);
     }
     while (p_.calibrations.try_pop(cal_)) {
+      // Off the control thread: where a calibration in the loop spent its time, in the log.
+      if (cal_.timing) std::fprintf(stderr, "cdpr-servod: calibration took %s\n", control::describe(*cal_.timing).c_str());
       cdpr::calibration_t m = to_message(cal_);
       (void)publish_message(*d_.bus, io::kCalibrationChannel, m, scratch_);
       if (m.applied) applied_cal_ = std::move(m);

@@ -161,6 +161,7 @@ InLoopResult calibrate_in_loop(const Config& cfg, std::uint32_t seed, bool expec
   EXPECT_TRUE(rig.run_until_finished(1, 1200));
   out.calibrate_s = rig.now - t0;
   const ControllerStatus& s = rig.ctl->status();
+  std::printf("[ measured ] calibrate took %s (simulated)\n", describe(s.calibration_timing).c_str());
   out.truth = truth_errors(rig.sim, rig.ctl->last_calibration());
   if (expect_applied) {
     EXPECT_TRUE(s.finished_ok) << s.finished_reason;

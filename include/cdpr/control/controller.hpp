@@ -95,6 +95,25 @@ struct HomingReport {
   std::array<double, Homing::kMaxIterations> error_mm{};
 };
 
+/// Where a calibration's time went (wall time of the control loop, s): what makes it faster
+/// or slower is seen here, not guessed.
+struct CalibrationTiming {
+  double travel_s = 0;   ///< moving between poses, and home at the end
+  double cable_s = 0;    ///< cable moves into the hanging and pulled states
+  double rest_s = 0;     ///< waiting for, and averaging, frames at rest
+  double solve_s = 0;    ///< the geometry solve and writing the calibration file
+  double other_s = 0;    ///< anything else (between phases)
+  int moves = 0;         ///< travel moves started
+  int cable_moves = 0;   ///< cable moves started
+  int measurements = 0;  ///< measurements at rest taken (found or not)
+  int frames = 0;        ///< frames those measurements averaged
+  double total_s() const { return travel_s + cable_s + rest_s + solve_s + other_s; }
+};
+
+/// One line: "58.2 s: travel 20.1 s (31 moves), cable moves 12.0 s (60), at rest 20.3 s
+/// (60 measurements, 212 frames), solve 5.8 s, other 0.0 s".
+std::string describe(const CalibrationTiming& t);
+
 struct ControllerStatus {
   Mode mode = Mode::idle;
   bool homed = false;                 ///< homing succeeded since start-up / the last reset
@@ -117,6 +136,7 @@ struct ControllerStatus {
   int calibration_poses = 0;
   double calibration_change_mm = 0;   ///< largest anchor change of the last calibration
   std::uint64_t calibration_generation = 0;  ///< increases when a calibration is applied
+  CalibrationTiming calibration_timing;  ///< of the running or last calibration
 };
 
 /// The geometry solve a calibration ends with (Ceres: tens of milliseconds to seconds, so never
@@ -209,6 +229,15 @@ class Controller {
   /// Calibration: the motor steps of the current pose with the lower cables moved by `delta_mm`
   /// (positive pays out).
   MotorSteps lower_cables_moved(double delta_mm) const;
+  /// Cable i is a lower one (anchor below the anchors' mean height): paid out to hang.
+  bool lower_cable(int i) const;
+  /// The lower cables' offset from the model a calibration travel arrives with: -pull with
+  /// hanging states (the pulled state is measured on arrival), else 0.
+  double arrival_offset_mm() const;
+  /// Adds to the lower cables of `segments` an offset going linearly in time from `from_mm` to
+  /// `to_mm`: a calibration travel leaves one pose's hanging state and arrives at the next pose
+  /// pulled, with no separate cable moves (nor their stops) in between.
+  void ramp_lower_cables(std::vector<CableSegment>& segments, double from_mm, double to_mm) const;
   void stream_tick(double now_s);
   /// The move streaming ended (done, stopped, fault): what comes next.
   void check_move_ended(double now_s);
@@ -278,9 +307,14 @@ class Controller {
   /// would otherwise stay in the end point.
   std::optional<Eigen::Vector2d> arrival_target_mm_;
   std::vector<Eigen::Vector2d> calibration_poses_;
-  /// 0: at the pose (model lengths); 1: lower cables paid out (hanging); 2: lower cables pulled.
+  /// 0: at the pose (model lengths); 1: lower cables paid out (hanging); 2: lower cables pulled
+  /// (measured first on arrival, the travel having pulled them).
   int calibration_state_ = 0;
   bool calibration_returning_ = false;  ///< all poses measured, moving home before the solve
+  double lower_offset_mm_ = 0;           ///< lower cables' offset from the model now (calibration)
+  std::optional<double> ramp_to_mm_;     ///< the next start_move() ramps the lower cables to this
+  double timed_until_s_ = 0;            ///< calibration_timing counted up to this tick
+  void account_calibration_time(double now_s);
   void start_solve();
   bool raw_move_ = false;  ///< the move streaming is a start_cable_move(), not a trajectory
   MotorSteps raw_target_{};

@@ -44,6 +44,9 @@ struct ServoConfig {
   /// Cable speed of the moves into and out of those states, mm/s (at most
   /// motion.max_cable_speed_mm_s); 0 = a quarter of motion.max_cable_speed_mm_s.
   double calibration_cable_speed_mm_s = 0;
+  /// Cartesian speed of the `calibrate` command's travel between poses, mm/s; the planner keeps
+  /// every cable within motion.max_cable_speed_mm_s in any case; 0 = motion.max_speed_mm_s.
+  double calibration_travel_speed_mm_s = 0;
 };
 
 void parse_servo_section(YamlMap& m, ServoConfig& out);

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -95,6 +96,8 @@ struct CalibrationSample {
   double residual_rms_mm = 0;
   int samples_used = 0;
   int samples_rejected = 0;
+  /// A calibration in the loop that just ended: where its time went (logged by the daemon).
+  std::optional<control::CalibrationTiming> timing;
 };
 
 }  // namespace cdpr::runtime
