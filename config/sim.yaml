@@ -170,7 +170,7 @@ sim:
     # MJPEG frame (4:2:0) that the vision code measures like a real camera's.
     scene: clean                 # camera, placement and optics of a frame-set category: clean | noisy | distortion | tilt | distractors | dim | parallax
     jpeg_quality: 85             # JPEG quality, [1, 100]
-    rate_hz: 30                  # frame rate, Hz, (0, 1000]; a C920-class webcam's 1080p MJPEG rate
+    rate_hz: 15                  # frame rate, Hz, (0, 1000]
     latency_s: 0.0               # extra delay between exposure and delivery, s, [0, 10] (tests latency compensation)
 
 lcm:

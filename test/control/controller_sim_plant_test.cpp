@@ -149,6 +149,7 @@ struct InLoopResult {
   double wall_s = 0;
   TruthErrors truth;      ///< the fit against the simulator's hidden geometry
   double calibrate_s = 0;  ///< simulated time the calibrate command took
+  CalibrationTiming timing;  ///< where that time went
 };
 
 InLoopResult calibrate_in_loop(const Config& cfg, std::uint32_t seed, bool expect_applied = true, int poses = 0) {
@@ -161,7 +162,8 @@ InLoopResult calibrate_in_loop(const Config& cfg, std::uint32_t seed, bool expec
   EXPECT_TRUE(rig.run_until_finished(1, 1200));
   out.calibrate_s = rig.now - t0;
   const ControllerStatus& s = rig.ctl->status();
-  std::printf("[ measured ] calibrate took %s (simulated)\n", describe(s.calibration_timing).c_str());
+  out.timing = s.calibration_timing;
+  std::printf("[ measured ] calibrate took %s (simulated)\n", describe(out.timing).c_str());
   out.truth = truth_errors(rig.sim, rig.ctl->last_calibration());
   if (expect_applied) {
     EXPECT_TRUE(s.finished_ok) << s.finished_reason;
@@ -240,6 +242,13 @@ TEST(ControllerSimPlant, CalibrationInTheLoopMeetsTheIssueBounds) {
   EXPECT_LE(r.circle_calibrated.max_mm, 0.3);
   EXPECT_LE(r.homing_iterations, 3);
   EXPECT_LE(r.homing_error_mm, 0.1);
+  // One travel per pose and home, which arrives with the lower cables pulled (measured), then one
+  // cable move into the hanging state (measured): no cable move back through the pose.
+  const int poses = sim_config().servo.calibration_poses;
+  EXPECT_EQ(r.timing.moves, poses + 1);
+  EXPECT_EQ(r.timing.cable_moves, poses);
+  EXPECT_EQ(r.timing.measurements, 2 * poses);
+  EXPECT_NEAR(r.timing.total_s(), r.calibrate_s, 0.01);
 }
 
 TEST(ControllerSimPlant, AnotherTruthAndCameraSeedAreNotLucky) {
