@@ -24,6 +24,18 @@ constexpr double kLumaWeight = 8.0;
 // weight ramps in between these ratios of luma to chroma step (red on a dark pulley: ~0.31,
 // on the white platform: ~1).
 constexpr double kLumaRatioOff = 0.15, kLumaRatioFull = 0.25;
+// ... and on coarse chroma only where luma kept about as many of the profiles it sampled on the
+// side as excess red did: where something beside the edge spoils most luma profiles (a dark
+// block a px or two beyond the side: paper -> a thin light band -> dark, all inside the luma
+// window), the few that pass the clean-transition tests are not clean either (on random scenes
+// a side's luma-chroma disagreement at its middle: median 0.19 px where luma kept 10-20 % of its
+// profiles, 0.03 px where it kept over 90 %; a tilted scene's effector 0.26 mm off at 5.6 sigma
+// from one such side). The luma weight ramps in between these ratios of the two kept shares.
+constexpr double kLumaKeptOff = 0.2, kLumaKeptFull = 0.5;
+// ... but an excess-red line whose own 1-sigma nears this (texture or clutter on that side
+// too; a clean side's is 0.01-0.03 px) is no better than luma's few profiles: luma's weight
+// comes back with (sigma / this)^2.
+constexpr double kLooseChromaPx = 0.1;
 // The 8 : 1 rule is for coarse chroma. Full-resolution chroma (an uncompressed BGR image) has no
 // correlated errors beyond its spread, and excess red steps 3x more than luma on a dark pulley,
 // so there the lines are weighted by their inverse variances (capped at 8 : 1): on noisy renders
@@ -718,6 +730,7 @@ bool one_pass(const Signal& sig, const std::array<Point2, 4>& quad, double R, do
       sample_normal_profiles(sig, g, R, margin, step_along, level_reach, Kmax, max_profiles, s, sp);
     }
     const std::size_t np = sp.np;
+    out.side_sampled[k] = static_cast<int>(np);
     // A side without a usable step: fatal for the primary signal; for luma (sides_optional) the
     // side keeps its chroma line (contrast 0 gives it no weight in the merge).
     out.contrast[k] = 0;
@@ -920,6 +933,29 @@ bool luma_start(const Luma& sig, const SquareFit& first, double window_px, const
   return true;
 }
 
+// Luma's weight against excess red's (1) for side k (see kLumaWeight), before the step ratio's
+// ramp; `disagree_px`: how far the luma line lies from the chroma line at the side's middle.
+double luma_weight(const SquareFit& first, const SquareFit& second, std::size_t k, double full_res, double disagree_px) {
+  const double sa = first.line_sigma_px[k], sb = second.line_sigma_px[k];
+  // Inverse-variance weight of luma where the chroma line is as good as its spread says: full
+  // resolution chroma. There excess red is the landmark's own signal while luma steps at
+  // everything beside it (bars, shadows, texture): a luma line farther from the chroma line
+  // than 3 sigma of the two is suspect, and weighted down as a Cauchy residual (random scenes,
+  // uncompressed: corner RMS 0.106 -> 0.08 px). Not on coarse chroma, whose own errors are
+  // correlated along the side (JPEG blocks): there the two disagree by ~0.1 px on clean frames.
+  const double iv = (sa * sa) / std::max(sb * sb, 1e-12);
+  const double u = disagree_px / std::max(3 * std::hypot(sa, sb), 1e-9);
+  // Luma's share of its sampled profiles kept, against excess red's on the side (see
+  // kLumaKeptOff), unless the excess-red line is loose itself (see kLooseChromaPx).
+  const double luma_kept = second.side_profiles[k] / std::max(1.0, static_cast<double>(second.side_sampled[k]));
+  const double chroma_kept = first.side_profiles[k] / std::max(1.0, static_cast<double>(first.side_sampled[k]));
+  const double kept = luma_kept / std::max(0.05, chroma_kept), loose = sa / kLooseChromaPx;
+  const double kept_w = std::max(std::clamp((kept - kLumaKeptOff) / (kLumaKeptFull - kLumaKeptOff), 0.0, 1.0),
+                                 std::min(1.0, loose * loose));
+  const double luma_w = (1 - full_res) * kLumaWeight * kept_w + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
+  return luma_w;
+}
+
 }  // namespace
 
 template <class Signal>
@@ -951,15 +987,7 @@ void refine_merge(const Signal& sig, const SquareFit& first, double window_px, c
     const Point2 m{0.5 * (first.corners_ideal[k].x + first.corners_ideal[(k + 1) % 4].x),
                    0.5 * (first.corners_ideal[k].y + first.corners_ideal[(k + 1) % 4].y)};
     const double disagree_px = std::abs(b.nx * m.x + b.ny * m.y - b.c) - std::abs(a.nx * m.x + a.ny * m.y - a.c);
-    // Inverse-variance weight of luma where the chroma line is as good as its spread says: full
-    // resolution chroma. There excess red is the landmark's own signal while luma steps at
-    // everything beside it (bars, shadows, texture): a luma line farther from the chroma line
-    // than 3 sigma of the two is suspect, and weighted down as a Cauchy residual (random scenes,
-    // uncompressed: corner RMS 0.106 -> 0.08 px). Not on coarse chroma, whose own errors are
-    // correlated along the side (JPEG blocks): there the two disagree by ~0.1 px on clean frames.
-    const double iv = (sa * sa) / std::max(sb * sb, 1e-12);
-    const double u = disagree_px / std::max(3 * std::hypot(sa, sb), 1e-9);
-    const double luma_w = (1 - full_res) * kLumaWeight + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
+    const double luma_w = luma_weight(first, second, k, full_res, disagree_px);
     double wa = 1.0, wb = luma_w * std::clamp((ratio - kLumaRatioOff) / (kLumaRatioFull - kLumaRatioOff), 0.0, 1.0);
     if (static_cast<int>(k) == um) {
       // The side only luma measured: its line, if luma kept enough of its profiles.
@@ -1150,6 +1178,7 @@ void relocate_reddish_sides(const Signal& sig, double window_px, const CameraInt
       if (out.unmeasured_side == static_cast<int>(j)) out.unmeasured_side = -1;  // measured here
       out.line_sigma_px[j] = g.line_sigma_px[j];
       out.side_profiles[j] = g.side_profiles[j];
+      out.side_sampled[j] = g.side_sampled[j];
       out.side_rms_px[j] = g.side_rms_px[j];
       moved = true;
     }

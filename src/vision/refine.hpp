@@ -37,6 +37,7 @@ struct SquareFit {
   double side_ratio = 0;                  ///< longest / shortest side
   int inliers = 0, samples = 0;
   std::array<int, 4> side_profiles{};      ///< edge profiles kept per side by its line fit
+  std::array<int, 4> side_sampled{};       ///< edge profiles sampled per side (kept or not)
   std::array<double, 4> side_rms_px{};     ///< RMS of those edge points about the side's line
   std::array<int, 4> luma_profiles{};      ///< the same for the luma refit merged in (0: none)
   /// The two measurements a merged side came from, where they disagree by more than

@@ -14,7 +14,9 @@
 // CDPR_RANDOM_SCENES_SIDES=FILE writes every side's signed offset from its truth (CSV: condition,
 // seed, variant own/q85/raw, landmark, side, normal offset at the side's middle px (+ outward),
 // rotation px (end-to-end difference), profiles kept, edge RMS px), to find which sides, of which
-// scenes, make up the corner RMS.
+// scenes, make up the corner RMS; CDPR_RANDOM_SCENES_FRAMES=1 prints each frame's own-JPEG corner
+// RMS, effector error and |error| / sigma (to compare two builds frame by frame, or seen seeds
+// against unseen ones).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -143,6 +145,7 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
   const int n = frames_per_condition();
   const char* only = std::getenv("CDPR_RANDOM_SCENES_CONDITION");
   const char* sides_path = std::getenv("CDPR_RANDOM_SCENES_SIDES");
+  const bool frame_lines = std::getenv("CDPR_RANDOM_SCENES_FRAMES") != nullptr;
   std::FILE* sides = sides_path ? std::fopen(sides_path, "w") : nullptr;
   sim::RenderScratch scratch;
   ConditionStats pooled;
@@ -172,6 +175,10 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       st.false_landmarks += own.false_landmarks;
       if (own.all_found && own.corner_rms_px > 0.3) std::printf("  inaccurate: %s: corner RMS %.2f px\n", what.c_str(), own.corner_rms_px);
       if (!own.all_found) std::printf("  missed: %s: %s\n", what.c_str(), r_own.ok ? "a landmark far from its truth" : r_own.error.c_str());
+      if (own.all_found && frame_lines) {
+        std::printf("  frame %s: corner RMS %.4f px, effector %.4f mm, %.2f sigma\n", what.c_str(), own.corner_rms_px,
+                    own.effector_err_mm, own.effector_z);
+      }
       if (own.all_found) {
         ++st.found;
         st.corner_own.push_back(own.corner_rms_px);
@@ -241,10 +248,10 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
     EXPECT_GE(pooled.found, static_cast<int>(0.94 * pooled.frames));  // 289 of 304
     EXPECT_LE(rms(pooled.corner_raw), 0.078);                          // 0.068 px
-    EXPECT_LE(rms(pooled.corner_q85), 0.18);                           // 0.164 px
-    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.08);                     // 0.072 mm
-    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.31);                    // 0.285 mm
-    EXPECT_LE(quantile(pooled.z, 0.99), 3.1);                          // 2.85
+    EXPECT_LE(rms(pooled.corner_q85), 0.17);                           // 0.152 px
+    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.08);                     // 0.067 mm
+    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.31);                    // 0.305 mm
+    EXPECT_LE(quantile(pooled.z, 0.99), 3.0);                          // 2.75
   }
 }
 
