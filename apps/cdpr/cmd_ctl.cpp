@@ -118,7 +118,8 @@ nlohmann::json health_json(const cdpr::health_t& h, double age_s) {
   nlohmann::json threads = nlohmann::json::array();
   for (const auto& t : h.threads) {
     threads.push_back({{"name", t.name}, {"loop_mean_s", t.loop_mean_s}, {"loop_max_s", t.loop_max_s},
-                       {"period_s", t.period_s}, {"loops", t.loops}, {"overruns", t.overruns}});
+                       {"period_s", t.period_s}, {"loops", t.loops}, {"overruns", t.overruns},
+                       {"overruns_total", t.overruns_total}, {"loop_max_total_s", t.loop_max_total_s}});
   }
   return {{"age_s", age_s},
           {"utime", h.utime},

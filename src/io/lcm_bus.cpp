@@ -213,7 +213,7 @@ class Walk {
 
 constexpr std::size_t kPose = 16;                      // pose2_t: two doubles
 constexpr std::size_t kLandmarkMin = 4 + 1 + 8 + 16 + 64;  // landmark_t with an empty name
-constexpr std::size_t kThreadHealthMin = 4 + 1 + 3 * 8 + 2 * 8;
+constexpr std::size_t kThreadHealthMin = 4 + 1 + 4 * 8 + 3 * 8;
 
 }  // namespace
 
@@ -249,7 +249,7 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
     w.skip(10 * 8);  // utime, instance_id ... frames_lost ... latency_max_s
     for (std::size_t i = w.count(kThreadHealthMin); i > 0 && w.ok(); --i) {
       w.string();                    // thread_health_t.name
-      w.skip(kThreadHealthMin - 5);  // loop_mean_s ... overruns
+      w.skip(kThreadHealthMin - 5);  // loop_mean_s ... loop_max_total_s
     }
     w.string();  // camera_status
     w.string();  // link_status

@@ -52,7 +52,10 @@ void Daemon::Impl::run_control() {
     stage.step(t0);
     if (shutdown_requested.load(std::memory_order_relaxed) && stage.shutdown_step(t0)) break;
     pipe->heartbeat.fetch_add(1, std::memory_order_relaxed);
-    pipe->control_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9);
+    // The loop says whether the tick missed its deadline (a late wake-up too) and skips the
+    // deadlines it missed: a stalled tick is not followed by a burst of catch-up ticks.
+    const bool overran = loop.work_done();
+    pipe->control_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9, overran);
   }
   control_done.store(true);
 }

@@ -47,16 +47,16 @@ std::uint64_t FixedRateLoop::wait_next() {
   return stats_.ticks - 1;
 }
 
-void FixedRateLoop::work_done() {
+bool FixedRateLoop::work_done() {
   const std::int64_t now = io::monotonic_now_ns();
   stats_.max_work_s = std::max(stats_.max_work_s, static_cast<double>(now - woke_ns_) * 1e-9);
-  if (now > next_ns_) {
-    // Overrun: skip the deadlines already missed instead of running ticks back to back.
-    ++stats_.overruns;
-    const std::int64_t missed = (now - next_ns_) / period_ns_ + 1;
-    stats_.skipped_ticks += static_cast<std::uint64_t>(missed);
-    next_ns_ += missed * period_ns_;
-  }
+  if (now <= next_ns_) return false;
+  // Overrun: skip the deadlines already missed instead of running ticks back to back.
+  ++stats_.overruns;
+  const std::int64_t missed = (now - next_ns_) / period_ns_ + 1;
+  stats_.skipped_ticks += static_cast<std::uint64_t>(missed);
+  next_ns_ += missed * period_ns_;
+  return true;
 }
 
 }  // namespace cdpr::runtime

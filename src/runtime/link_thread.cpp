@@ -131,7 +131,8 @@ void Daemon::Impl::run_link() {
     // A reopen attempt is not a loop step: the board was gone, so nothing else was due, and its
     // open and handshake take far longer than the 1 ms period (counted, every unplug would read
     // as missed deadlines). Its outcome is in link_status and link_reconnects.
-    if (!reopener.take_attempted()) link_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9);
+    const bool overran = loop.work_done();  // missed deadlines are skipped, not run back to back
+    if (!reopener.take_attempted()) link_stats.record(static_cast<double>(io::monotonic_now_ns() - t0) * 1e-9, overran);
   }
 }
 

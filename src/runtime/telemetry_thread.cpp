@@ -153,6 +153,8 @@ void add_thread(cdpr::health_t& h, const char* name, ThreadStats& stats) {
   t.period_s = s.period_s;
   t.loops = static_cast<std::int64_t>(s.loops);
   t.overruns = static_cast<std::int64_t>(s.overruns);
+  t.overruns_total = static_cast<std::int64_t>(s.overruns_total);
+  t.loop_max_total_s = s.max_total_s;
   h.threads.push_back(std::move(t));
 }
 

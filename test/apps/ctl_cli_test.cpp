@@ -98,6 +98,9 @@ class FakeDaemon {
         h.frame_rate_hz = 30;
         h.camera_status = "ok";
         h.link_status = "ok";
+        h.thread_count = 1;
+        h.threads.resize(1);
+        h.threads[0] = {"control", 12e-6, 40e-6, 0.002, 500, 1, 7, 3.5e-3};
         publish("CDPR_HEALTH", h);
       }
     }
@@ -386,6 +389,16 @@ TEST_F(CtlCli, StatusPrintsLatestStateAndHealth) {
   EXPECT_EQ(j["state"]["cable_length_mm"].size(), 4u);
   ASSERT_TRUE(j["health"].is_object()) << r.out;
   EXPECT_EQ(j["health"]["camera_status"], "ok");
+  // Each loop: its period, the last health period's figures and the totals since the start.
+  ASSERT_EQ(j["health"]["threads"].size(), 1u) << r.out;
+  const auto& t = j["health"]["threads"][0];
+  EXPECT_EQ(t["name"], "control");
+  EXPECT_DOUBLE_EQ(t["period_s"].get<double>(), 0.002);
+  EXPECT_EQ(t["loops"], 500);
+  EXPECT_EQ(t["overruns"], 1);
+  EXPECT_EQ(t["overruns_total"], 7);
+  EXPECT_DOUBLE_EQ(t["loop_max_s"].get<double>(), 40e-6);
+  EXPECT_DOUBLE_EQ(t["loop_max_total_s"].get<double>(), 3.5e-3);
   EXPECT_TRUE(daemon_->received().empty());  // status sends nothing
 }
 

@@ -187,7 +187,7 @@ TEST(LcmMessages, NegativeStringLengthsAfterAnArrayAreErrors) {
   h.threads[0].name = "control";
   const auto e = encode(h);
   EXPECT_FALSE(decode_message<cdpr::health_t>(with_i32(e, 8 + 80 + 4, 0x80000000u)));  // the thread's name
-  EXPECT_FALSE(decode_message<cdpr::health_t>(with_i32(e, 8 + 80 + 4 + 4 + 8 + 40, 0x80000000u)));  // camera_status
+  EXPECT_FALSE(decode_message<cdpr::health_t>(with_i32(e, 8 + 80 + 4 + 4 + 8 + 56, 0x80000000u)));  // camera_status
 }
 
 TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
@@ -223,7 +223,7 @@ TEST(LcmMessages, CorruptCountsOfReceivedTypesAreErrors) {
   h.drift_status = "fine";
   // ... camera_reopens, link_reconnects; latency_frames, 15 stage figures, 6 more, frames_partial,
   // drift_status
-  expect_count_checked(h, (4 + 8 + 40) + (4 + 3) + (4 + 3) + 16 + 4 + 15 * 8 + 6 * 8 + 8 + (4 + 5), "health_t");
+  expect_count_checked(h, (4 + 8 + 56) + (4 + 3) + (4 + 3) + 16 + 4 + 15 * 8 + 6 * 8 + 8 + (4 + 5), "health_t");
 
   cdpr::calibration_t c{};
   c.source = "calibrated";

@@ -35,8 +35,11 @@ class FixedRateLoop {
   /// Sleeps until the next deadline (absolute), then returns the tick number. The first call
   /// starts the clock and returns at once.
   std::uint64_t wait_next();
-  /// Call at the end of a tick's work (optional): records the work time and overruns.
-  void work_done();
+  /// Call at the end of a tick's work: records the work time and overruns, and skips the
+  /// deadlines already missed (without it a late tick is followed by back-to-back catch-up
+  /// ticks). Returns whether this tick overran: it ended past the next tick's deadline, from a
+  /// late wake-up or from long work.
+  bool work_done();
   /// Runs body() once per period until `stop` becomes true or body() returns false.
   template <class F>
   void run(const std::atomic<bool>& stop, F&& body) {
