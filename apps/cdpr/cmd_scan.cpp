@@ -1,4 +1,4 @@
-// `cdpr scan calibrate-plane|calibrate-axis`: profile scanning by laser light-plane
+// `cdpr scan calibrate-plane|calibrate-axis|reconstruct`: profile scanning by laser light-plane
 // sectioning. Bad input (a missing image, a plan that does not match the images, a board not
 // found, a view with no trace) is one line and exit 2; results are written atomically.
 #include <filesystem>
@@ -11,11 +11,15 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "command.hpp"
+#include "out_dir.hpp"
 #include "scan_inputs.hpp"
+#include "scan_report.hpp"
 #include "cdpr/core/atomic_file.hpp"
 #include "cdpr/scan/axis_calibration.hpp"
 #include "cdpr/scan/plane_calibration.hpp"
+#include "cdpr/scan/mesh.hpp"
 #include "cdpr/scan/plan.hpp"
+#include "cdpr/scan/reconstruct.hpp"
 #include "cdpr/scan/segment.hpp"
 
 namespace cdpr::cli {
@@ -35,6 +39,15 @@ struct AxisArgs {
   std::string plan;
   double radius_mm = 21.5;
   std::string out;
+  std::vector<std::string> images;
+};
+
+struct ReconstructArgs {
+  std::string plane;
+  std::string axis;
+  std::string plan;
+  std::string out;
+  int ring_points = 720;
   std::vector<std::string> images;
 };
 
@@ -98,6 +111,54 @@ void run_axis(const AxisArgs& a, Context& ctx) {
   ctx.exit_code = 0;
 }
 
+// Everything is read and computed before the output folder is made, and the folder appears whole.
+void run_reconstruct(const ReconstructArgs& a, Context& ctx) {
+  const scan::PlaneCalibration plane = read_plane(a.plane);
+  auto axis = scan::parse_axis_yaml(read_text_file(a.axis));
+  if (!axis) throw UsageError(a.axis + ": " + axis.error().message);
+  const auto planned = match_plan(a.plan, a.images);
+  std::vector<GrayImage> grey;
+  grey.reserve(planned.size());
+  for (const auto& v : planned) grey.push_back(read_gray(v.path));
+  std::vector<scan::ScanImage> images;
+  for (std::size_t i = 0; i < planned.size(); ++i) images.push_back({grey[i].view(), planned[i].entry});
+  auto rec = scan::reconstruct_scan(images, plane, *axis);
+  if (!rec) throw UsageError(rec.error().message);
+  std::vector<scan::StackSection> stack;
+  for (const auto& s : rec->sections) stack.push_back({s.offset_mm, s.profile.profile});
+  auto mesh = scan::stack_mesh(stack, a.ring_points);
+  if (!mesh) throw UsageError(mesh.error().message);
+  const scan::MeshCheck check = scan::check_mesh(*mesh);
+  if (!check.watertight()) throw UsageError("the stacked mesh is not closed (a profile crosses itself)");
+  const double volume = scan::mesh_volume(*mesh);
+  const std::size_t shown = rec->sections.size() / 2;
+  OutDir dir(a.out);
+  dir.write("sections.csv", sections_csv(*rec));
+  dir.write("mesh.stl", scan::format_stl_binary(*mesh));
+  dir.write("mesh.ply", scan::format_ply_binary(*mesh));
+  dir.write("segments.png", plot_segments_png(*rec, shown));
+  dir.write("profile.png", plot_profile_png(*rec, shown));
+  dir.write("stack.png", plot_stack_png(*rec));
+  dir.write("report.md", report_markdown({*rec, plane, *axis, *mesh, check, volume, scan::stack_span(stack), shown}));
+  dir.commit();
+  nlohmann::json per = nlohmann::json::array();
+  for (const auto& s : rec->sections) {
+    per.push_back({{"offset_mm", s.offset_mm},
+                   {"views", s.views.size()},
+                   {"harmonics", s.profile.efd.harmonics()},
+                   {"noise_mm", s.profile.noise_mm},
+                   {"residual_rms_mm", s.profile.residual_rms_mm},
+                   {"area_mm2", s.profile.area_mm2}});
+  }
+  print_json({{"out", a.out},
+              {"sections", per},
+              {"triangles", mesh->triangles.size()},
+              {"watertight", check.watertight()},
+              {"volume_mm3", volume},
+              {"axis_drift_mm", rec->axis_drift_mm}});
+  ctx.exit_code = 0;
+}
+
 }  // namespace
 
 void add_scan_command(CLI::App& app, Context& ctx) {
@@ -121,6 +182,16 @@ void add_scan_command(CLI::App& app, Context& ctx) {
   cx->add_option("--out", x->out, "axis YAML (written atomically)")->required();
   cx->add_option("images", x->images, "the cylinder's images, one per plan row")->required();
   cx->callback([x, &ctx] { run_axis(*x, ctx); });
+
+  auto r = std::make_shared<ReconstructArgs>();
+  CLI::App* cr = cmd->add_subcommand("reconstruct", "Profiles, stacked sections, mesh and report from a scan's images");
+  cr->add_option("--plane", r->plane, "plane YAML from calibrate-plane")->required();
+  cr->add_option("--axis", r->axis, "axis YAML from calibrate-axis")->required();
+  cr->add_option("--plan", r->plan, "PLAN.csv: image,offset_mm,angle_deg")->required();
+  cr->add_option("--out", r->out, "output folder (must not exist or be empty; appears whole)")->required();
+  cr->add_option("--ring-points", r->ring_points, "mesh points per section")->capture_default_str()->check(CLI::Range(16, 20000));
+  cr->add_option("images", r->images, "the scan's images, one per plan row")->required();
+  cr->callback([r, &ctx] { run_reconstruct(*r, ctx); });
 
 }
 
