@@ -56,11 +56,13 @@ class Plot {
     cv::circle(img_, {img_.cols - 170, 52 + 20 * row}, 5, c, cv::FILLED, cv::LINE_AA);
     cv::putText(img_, s, {img_.cols - 158, 57 + 20 * row}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   }
-  std::string png() const {
+  std::string png() const { return png_of(img_); }
+  static std::string png_of(const cv::Mat& m) {
     std::vector<unsigned char> buf;
-    cv::imencode(".png", img_, buf);
+    cv::imencode(".png", m, buf);
     return {buf.begin(), buf.end()};
   }
+  const cv::Mat& mat() const { return img_; }
 
  private:
   static constexpr double kMargin = 60;
@@ -110,21 +112,50 @@ std::string plot_segments_png(const scan::Reconstruction& r, std::size_t k) {
   return plot.png();
 }
 
+namespace {
+
+// The profile over the raw points (a zoom names its own finer grid in the legend).
+void draw_profile(Plot& plot, const scan::ReconstructedSection& s, double dot_grid_mm) {
+  for (const auto& v : s.views) {
+    for (const V2& q : v.points_mm) plot.dot(q, {170, 170, 170});
+  }
+  const auto& p = s.profile.profile;
+  for (std::size_t i = 0; i < p.size(); ++i) plot.line(p[i], p[(i + 1) % p.size()], {160, 40, 20}, 1);
+  plot.legend(0, "raw points", {170, 170, 170});
+  plot.legend(1, "filtered profile", {160, 40, 20});
+  if (dot_grid_mm > 0) plot.legend(2, "grid " + fmt("%.2f", dot_grid_mm) + " mm", {225, 225, 225});
+}
+
+}  // namespace
+
 std::string plot_profile_png(const scan::Reconstruction& r, std::size_t k) {
   const auto& s = r.sections.at(k);
   const auto& p = s.profile;
   V2 lo, hi;
   bounds(s, lo, hi);
-  Plot plot(lo, hi, "Filtered profile at " + fmt("%.2f", s.offset_mm) + " mm: " + std::to_string(p.efd.harmonics()) +
-                        " harmonics, noise " + fmt("%.4f", p.noise_mm) + " mm, residual rms " + fmt("%.4f", p.residual_rms_mm) +
-                        " mm");
-  for (const auto& v : s.views) {
-    for (const V2& q : v.points_mm) plot.dot(q, {190, 190, 190});
+  Plot whole(lo, hi, "Filtered profile at " + fmt("%.2f", s.offset_mm) + " mm: " + std::to_string(p.efd.harmonics()) +
+                         " harmonics, noise " + fmt("%.4f", p.noise_mm) + " mm, residual rms " + fmt("%.4f", p.residual_rms_mm) +
+                         " mm");
+  draw_profile(whole, s, 0);
+  // Beside it, 1 mm around the merged point furthest from the filtered profile: where the filter
+  // moved the data most, at the scale of the tolerance.
+  V2 worst = p.merged.empty() ? V2::Zero() : p.merged.front();
+  double far = -1;
+  for (const V2& q : p.merged) {
+    const double d = scan::distance_to_polygon(q, p.profile);
+    if (d > far) far = d, worst = q;
   }
-  for (std::size_t i = 0; i < p.profile.size(); ++i) plot.line(p.profile[i], p.profile[(i + 1) % p.profile.size()], {160, 40, 20}, 1);
-  plot.legend(0, "raw points", {190, 190, 190});
-  plot.legend(1, "filtered profile", {160, 40, 20});
-  return plot.png();
+  Plot zoom(worst - V2(0.5, 0.5), worst + V2(0.5, 0.5),
+            "Zoom: 1 mm around (" + fmt("%.2f", worst.x()) + ", " + fmt("%.2f", worst.y()) + "), furthest merged point " +
+                fmt("%.4f", far) + " mm");
+  for (int g = -5; g <= 5; ++g) {  // a 0.1 mm grid
+    zoom.line(worst + V2(0.1 * g, -0.5), worst + V2(0.1 * g, 0.5), {235, 235, 235}, 1);
+    zoom.line(worst + V2(-0.5, 0.1 * g), worst + V2(0.5, 0.1 * g), {235, 235, 235}, 1);
+  }
+  draw_profile(zoom, s, 0.1);
+  cv::Mat both;
+  cv::hconcat(whole.mat(), zoom.mat(), both);
+  return Plot::png_of(both);
 }
 
 std::string plot_stack_png(const scan::Reconstruction& r) {
