@@ -38,6 +38,7 @@ class DriftScene {
     }
   }
   const RobotModel& model() const { return *model_; }
+  double noise_mm = 0.02;  ///< the camera's 1-sigma per axis (the observations say 0.02)
 
   /// Observations at `rate_hz` at random poses over `duration_s` of simulated time.
   DriftRun run(const DriftMonitorOptions& o, const Fault& fault, double duration_s, double rate_hz = 2.0,
@@ -47,7 +48,7 @@ class DriftScene {
     DriftMonitor* mon = given ? given : &*created;
     DriftRun out;
     std::uniform_real_distribution<double> ux(280, 660), uy(260, 640);
-    std::normal_distribution<double> noise(0.0, 0.02);
+    std::normal_distribution<double> noise(0.0, noise_mm);
     const int n = static_cast<int>(duration_s * rate_hz);
     for (int k = 0; k < n; ++k) {
       const double t = k / rate_hz;
@@ -113,10 +114,13 @@ std::string dump(const DriftReport& r) { return r.message + " (cusum " + std::to
 
 constexpr double kFaultAtS = 600;
 
+// Ten hours of normal work, one observation a second, camera noise 0.03 mm (the observations
+// claim 0.02).
 TEST(DriftMonitor, AnUnchangedRobotStaysFineForHours) {
   for (unsigned seed : {1u, 2u, 3u}) {
     DriftScene scene(seed);
-    const DriftRun r = scene.run({}, {}, 3 * 3600.0, 1.0);
+    scene.noise_mm = 0.03;
+    const DriftRun r = scene.run({}, {}, 10 * 3600.0, 1.0);
     EXPECT_EQ(count_not_fine(r), 0) << "seed " << seed << ": " << dump(r.reports.back());
   }
 }
