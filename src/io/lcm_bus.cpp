@@ -258,6 +258,17 @@ bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> 
   } else if (type_name == "image_t") {
     w.skip(4 * 8 + 5 * 4);  // utime, instance_id, frame_utime, frame_sequence, sizes, step
     w.count(1);             // jpeg
+  } else if (type_name == "drift_t") {
+    w.skip(16);           // utime, instance_id
+    w.string();           // verdict
+    w.string();           // message
+    w.skip(4 + 4 + 8 + 8);  // observations, skipped_inconsistent, cusum, model_error_mm
+    const std::size_t n = w.count(2 * 5 + 3 * 16 + 8);
+    for (std::size_t i = 0; i < n && w.ok(); ++i) w.string();  // named_parameter
+    for (std::size_t i = 0; i < n && w.ok(); ++i) w.string();  // named_unit
+    w.skip(n * (3 * 16 + 8));  // named_change, named_sigma, named_rate_per_h, named_score
+    w.skip(1);                 // self_calibration_usable
+    w.string();                // self_calibration
   } else if (type_name == "calibration_t") {
     w.skip(8);   // utime
     w.string();  // source

@@ -1,6 +1,8 @@
 // The daemon's drift monitoring (see the header).
 #include "cdpr/runtime/drift_stage.hpp"
 
+#include <cdpr/drift_t.hpp>
+
 namespace cdpr::runtime {
 
 DriftStage::DriftStage(const DriftStageOptions& options, const calib::DriftMonitorOptions& monitor)
@@ -15,6 +17,7 @@ void DriftStage::on_calibration(const RobotModel& model, const std::string& sour
   }
   monitor_.emplace(std::move(*m));
   self_calibration_.reset();
+  ++generation_;
   status_ = "fine (watching since " + source + ")";
   steady_since_s_ = -1;
 }
@@ -52,6 +55,7 @@ void DriftStage::on_state(const StateSample& s, double t_s) {
   const calib::DriftReport& r = monitor_->update(obs);
   status_ = r.message;
   ++observations_;
+  ++generation_;
   if (r.verdict == calib::DriftVerdict::fine) {
     self_calibration_.reset();
     return;
@@ -61,6 +65,37 @@ void DriftStage::on_state(const StateSample& s, double t_s) {
   self_calibration_ = calib::self_calibration(*monitor_);
   status_ += self_calibration_->usable ? "; " + self_calibration_->message
                                        : "; no self-calibration: " + self_calibration_->message;
+}
+
+void fill_drift_message(const DriftStage& stage, std::int64_t utime, drift_t& out) {
+  out.utime = utime;
+  const std::optional<calib::DriftReport> r = stage.report();
+  out.verdict = r ? calib::to_string(r->verdict) : "off";
+  out.message = stage.status();
+  out.observations = r ? r->observations : 0;
+  out.skipped_inconsistent = r ? r->skipped_inconsistent : 0;
+  out.cusum = r ? r->cusum : 0.0;
+  out.model_error_mm = r ? r->model_error_mm : 0.0;
+  const std::size_t n = r ? r->named.size() : 0;
+  out.num_named = static_cast<std::int32_t>(n);
+  out.named_parameter.resize(n);
+  out.named_unit.resize(n);
+  out.named_change.resize(n);
+  out.named_sigma.resize(n);
+  out.named_rate_per_h.resize(n);
+  out.named_score.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const calib::DriftParameter& d = r->named[i];
+    out.named_parameter[i] = d.name;
+    out.named_unit[i] = d.unit;
+    out.named_change[i] = {d.change.x(), d.change.y()};
+    out.named_sigma[i] = {d.sigma.x(), d.sigma.y()};
+    out.named_rate_per_h[i] = {d.rate_per_h.x(), d.rate_per_h.y()};
+    out.named_score[i] = d.score;
+  }
+  const auto& sc = stage.self_calibration();
+  out.self_calibration_usable = sc && sc->usable;
+  out.self_calibration = sc ? sc->message : "";
 }
 
 }  // namespace cdpr::runtime

@@ -8,6 +8,7 @@
 #include <cdpr/calibration_t.hpp>
 #include <cdpr/command_ack_t.hpp>
 #include <cdpr/command_t.hpp>
+#include <cdpr/drift_t.hpp>
 #include <cdpr/health_t.hpp>
 #include <cdpr/landmarks_t.hpp>
 #include <cdpr/sim_truth_t.hpp>
@@ -259,6 +260,7 @@ class Telemetry {
       publish_sim_truth();
       drift_.on_state(state_, static_cast<double>(state_.utime) * 1e-6);
       offer_self_calibration();
+      publish_drift();
     }
     while (p_.landmarks.try_pop(lm_)) {
       fill(landmarks_msg_, lm_);
@@ -284,6 +286,15 @@ class Telemetry {
     drives.length_at_zero_steps_mm = c.length_at_zero_steps_mm;
     auto model = RobotModel::create(c.robot, drives);
     if (model) drift_.on_calibration(*model, c.source);
+  }
+
+  /// CDPR_DRIFT with every observation and start-over of the drift monitor (at most 2 Hz).
+  void publish_drift() {
+    if (drift_.generation() == published_drift_) return;
+    published_drift_ = drift_.generation();
+    fill_drift_message(drift_, io::monotonic_now_ns() / 1000, drift_msg_);
+    drift_msg_.instance_id = d_.instance_id;
+    (void)publish_message(*d_.bus, io::kDriftChannel, drift_msg_, scratch_);
   }
 
   /// calibration.self_calibration apply: a usable self-calibration goes to the control thread
@@ -374,6 +385,8 @@ class Telemetry {
   AckSample ack_;
   CalibrationSample cal_;
   DriftStage drift_;
+  cdpr::drift_t drift_msg_;
+  std::uint64_t published_drift_ = 0;
   std::optional<calib::GeometrySigma> sigma_;  ///< of the calibration the monitor watches
   bool offered_ = false;                       ///< its self-calibration went to the control thread
   std::optional<cdpr::calibration_t> applied_cal_;

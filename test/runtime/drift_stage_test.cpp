@@ -2,7 +2,10 @@
 // calibration, and a jump seen when the camera is bumped.
 #include <gtest/gtest.h>
 
+#include <cdpr/drift_t.hpp>
+
 #include "cdpr/config/config.hpp"
+#include "cdpr/io/lcm_bus.hpp"
 #include "cdpr/runtime/drift_stage.hpp"
 
 namespace cdpr::runtime {
@@ -86,8 +89,28 @@ TEST(DriftStage, ARobotChangeComesWithItsSelfCalibration) {
   ASSERT_TRUE(stage.self_calibration().has_value()) << stage.status();
   EXPECT_TRUE(stage.self_calibration()->usable) << stage.status();
   EXPECT_NE(stage.status().find("self-calibration: length_at_zero_steps_mm[2] +0.5"), std::string::npos) << stage.status();
+  // CDPR_DRIFT carries the same, field by field, and survives the wire.
+  cdpr::drift_t m;
+  fill_drift_message(stage, 123, m);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(m.getEncodedSize()));
+  ASSERT_EQ(m.encode(bytes.data(), 0, static_cast<int>(bytes.size())), static_cast<int>(bytes.size()));
+  auto back = io::decode_message<cdpr::drift_t>(bytes);
+  ASSERT_TRUE(back.has_value()) << back.error().message;
+  EXPECT_EQ(back->verdict, "jump");
+  EXPECT_EQ(back->message, stage.status());
+  ASSERT_GE(back->num_named, 1);
+  EXPECT_EQ(back->named_parameter.size(), static_cast<std::size_t>(back->num_named));
+  EXPECT_TRUE(back->self_calibration_usable);
+  EXPECT_NE(back->self_calibration.find("length_at_zero_steps_mm[2]"), std::string::npos) << back->self_calibration;
+  bytes[8 + 8 + 8 + 4 + back->verdict.size() + 1 + 4 + back->message.size() + 1 + 24] = 0x7f;  // num_named huge
+  EXPECT_FALSE(io::decode_message<cdpr::drift_t>(bytes).has_value());
+  const std::uint64_t before = stage.generation();
   stage.on_calibration(*stage.self_calibration()->model, "self-calibration");
   EXPECT_FALSE(stage.self_calibration().has_value());
+  EXPECT_GT(stage.generation(), before);
+  fill_drift_message(stage, 124, m);
+  EXPECT_EQ(m.verdict, "fine");
+  EXPECT_EQ(m.num_named, 0);
 }
 
 }  // namespace

@@ -87,7 +87,7 @@ namespace lcm_detail {
 /// Generated decoders trust the array counts they read and resize() before checking the
 /// remaining length, so a corrupt count could ask for gigabytes. Types received from the
 /// network get a bounds pre-check of their counts here (command_t, command_ack_t, state_t,
-/// landmarks_t, health_t, calibration_t, image_t); true = plausible.
+/// landmarks_t, health_t, calibration_t, image_t, drift_t); true = plausible.
 bool counts_plausible(std::string_view type_name, std::span<const std::uint8_t> data);
 }  // namespace lcm_detail
 

@@ -10,6 +10,8 @@ inline constexpr const char* kStateChannel = "CDPR_STATE";
 inline constexpr const char* kLandmarksChannel = "CDPR_LANDMARKS";
 inline constexpr const char* kHealthChannel = "CDPR_HEALTH";
 inline constexpr const char* kCalibrationChannel = "CDPR_CALIBRATION";
+/// The drift monitor's verdict field by field (lcm/drift_t.lcm), with every observation.
+inline constexpr const char* kDriftChannel = "CDPR_DRIFT";
 /// Simulator only: the robot's true pose (lcm/sim_truth_t.lcm), never published on a real robot.
 inline constexpr const char* kSimTruthChannel = "CDPR_SIM_TRUTH";
 /// The latest frame, downscaled, as a JPEG (image_t) at lcm.image_rate_hz, for `cdpr view`.

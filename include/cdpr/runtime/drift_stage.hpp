@@ -11,6 +11,10 @@
 #include "cdpr/calib/drift_self_calibration.hpp"
 #include "cdpr/runtime/telemetry_samples.hpp"
 
+namespace cdpr {
+struct drift_t;
+}  // namespace cdpr
+
 namespace cdpr::runtime {
 
 /// When an observation is taken.
@@ -36,6 +40,8 @@ class DriftStage {
   /// The monitor's report (nullopt while off).
   std::optional<calib::DriftReport> report() const;
   int observations() const { return observations_; }
+  /// Increases with every observation and every start-over: when CDPR_DRIFT is due.
+  std::uint64_t generation() const { return generation_; }
   /// The self-calibration the latest report supports (nullopt while off or fine).
   const std::optional<calib::SelfCalibration>& self_calibration() const { return self_calibration_; }
 
@@ -52,6 +58,10 @@ class DriftStage {
   double last_observation_s_ = -1e18;
   std::uint64_t last_frame_generation_ = 0;
   int observations_ = 0;
+  std::uint64_t generation_ = 0;
 };
+
+/// The CDPR_DRIFT message for the stage's latest report (instance_id left to the caller).
+void fill_drift_message(const DriftStage& stage, std::int64_t utime, drift_t& out);
 
 }  // namespace cdpr::runtime
