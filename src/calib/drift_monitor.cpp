@@ -122,8 +122,11 @@ void DriftMonitor::reset() {
 }
 
 DriftMonitor::Sensitivity DriftMonitor::sensitivity(const MotorSteps& steps, Eigen::Vector2d& model_pose_mm) const {
-  const Eigen::Vector2d p0 = model_.forward(model_.lengths_for_steps(steps), guess_mm_).pose_mm;
-  model_pose_mm = p0;
+  model_pose_mm = model_.forward(model_.lengths_for_steps(steps), guess_mm_).pose_mm;
+  return sensitivity_at(steps, model_pose_mm);
+}
+
+DriftMonitor::Sensitivity DriftMonitor::sensitivity_at(const MotorSteps& steps, const Eigen::Vector2d& p0) const {
   Sensitivity a;
   for (int j = 0; j < kModelParameters; ++j) {
     const RobotModel& m = perturbed_[static_cast<std::size_t>(j)];
@@ -139,12 +142,13 @@ DriftMonitor::Sensitivity DriftMonitor::sensitivity(const MotorSteps& steps, Eig
 }
 
 const DriftReport& DriftMonitor::update(const DriftObservation& obs) {
-  if (model_.forward(model_.lengths_for_steps(obs.steps), guess_mm_).residual_max_mm > options_.max_length_residual_mm) {
+  const ForwardResult f = model_.forward(model_.lengths_for_steps(obs.steps), guess_mm_);
+  if (f.residual_max_mm > options_.max_length_residual_mm) {
     ++report_.skipped_inconsistent;
     return report_;
   }
-  Eigen::Vector2d pose;
-  const Sensitivity a = sensitivity(obs.steps, pose);
+  const Eigen::Vector2d pose = f.pose_mm;
+  const Sensitivity a = sensitivity_at(obs.steps, pose);
   if (!obs.measured_mm.allFinite() || !obs.sigma_mm.allFinite() || !pose.allFinite()) return report_;
   guess_mm_ = pose;
   const Eigen::Vector2d e = obs.measured_mm - pose;

@@ -138,6 +138,8 @@ class DriftMonitor {
 
  private:
   DriftMonitor(const RobotModel& model, std::vector<RobotModel> perturbed, const DriftMonitorOptions& options);
+  /// sensitivity() at the model's pose `p0` for these steps, already known.
+  Sensitivity sensitivity_at(const MotorSteps& steps, const Eigen::Vector2d& p0) const;
   void predict(double t_s);
   /// Kalman update; returns the normalised innovation squared (the update is skipped for outliers).
   double correct(const Sensitivity& a, const Eigen::Vector2d& e, const Eigen::Vector2d& sigma);
