@@ -168,7 +168,8 @@ sim:
     cable_stiffness_N_per_mm: 500                          # slack/stretch model, N/mm, default 500
   # Changes of the true robot over time (the drift monitor's test), seconds after the simulator
   # started: creep {cable, mm, at_s, duration_s}, slip {cable, mm, at_s}, drum {cable, percent, at_s},
-  # anchor {anchor, mm: [x, y], at_s}; e.g. - {kind: slip, cable: 2, mm: 0.5, at_s: 120}
+  # anchor {anchor, mm: [x, y], at_s}, camera {px: [x, y], at_s} (the simulated camera turns about
+  # its centre so the image moves by that much; the robot stays); e.g. - {kind: slip, cable: 2, mm: 0.5, at_s: 120}
   faults: []
   camera:
     # The simulated webcam (capture.source sim): renders the TRUE effector pose as a 1920x1080

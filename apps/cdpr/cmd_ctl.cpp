@@ -274,7 +274,7 @@ void add_ctl_command(CLI::App& app, Context& ctx) {
       "ctl",
       "Command the cdpr-servod daemon over LCM and wait for its acknowledgement.\n"
       "  COMMAND: home | goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE |\n"
-      "           path FILE.csv | stop | estop | clear | calibrate [POSES] | status\n"
+      "           path FILE.csv | stop | estop | clear | calibrate [POSES] | verify [POSES [SEED]] | status\n"
       "  (goto, line, circle, square and path take an optional last SPEED, mm/s, at most motion.max_speed_mm_s)\n"
       "  Prints one JSON line {id, command, accepted, done, succeeded, reason, error_mm, elapsed_s}\n"
       "  (status: the latest CDPR_STATE and CDPR_HEALTH). Exit 0 accepted (--wait: succeeded),\n"

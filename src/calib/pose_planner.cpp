@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <fmt/format.h>
 #include <limits>
 
@@ -102,33 +103,85 @@ std::vector<double> predicted_sigmas(const RobotModel& model, const CalibrationC
   return out;
 }
 
-std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double grid_mm) {
-  constexpr double kRoom_mm = 2.0;
-  Eigen::Vector2d lo = model.robot().anchors_mm[0], hi = lo;
+namespace {
+
+struct Box {
+  Eigen::Vector2d lo, hi;
+};
+
+// The anchors' bounding box: the workspace lies inside it.
+Box anchor_box(const RobotModel& model) {
+  Box b{model.robot().anchors_mm[0], model.robot().anchors_mm[0]};
   for (const auto& a : model.robot().anchors_mm) {
-    lo = lo.cwiseMin(a);
-    hi = hi.cwiseMax(a);
+    b.lo = b.lo.cwiseMin(a);
+    b.hi = b.hi.cwiseMax(a);
   }
+  return b;
+}
+
+// Feasible with room around it: a pose on the very edge of the workspace (a cable at its length
+// limit, the margin) is refused as a path's start once re-expressed in a slightly different
+// model, or after the hanging states of a calibration.
+bool feasible_with_room(const RobotModel& model, const Eigen::Vector2d& q) {
+  constexpr double kRoom_mm = 2.0;
+  for (const Eigen::Vector2d& d : {Eigen::Vector2d(0, 0), Eigen::Vector2d(kRoom_mm, 0), Eigen::Vector2d(-kRoom_mm, 0),
+                                  Eigen::Vector2d(0, kRoom_mm), Eigen::Vector2d(0, -kRoom_mm)}) {
+    if (!check_pose_feasible(model, q + d).ok) return false;
+  }
+  return true;
+}
+
+// The calibration grid: grid_mm steps centred in the anchors' box (symmetric candidates on a
+// symmetric robot).
+struct Grid {
+  Eigen::Vector2d start;
+  int nx = 0, ny = 0;
+};
+
+Grid calibration_grid(const Box& b, double grid_mm) {
+  Grid g;
+  g.nx = static_cast<int>(std::floor((b.hi.x() - b.lo.x()) / grid_mm));
+  g.ny = static_cast<int>(std::floor((b.hi.y() - b.lo.y()) / grid_mm));
+  g.start = b.lo + 0.5 * ((b.hi - b.lo) - grid_mm * Eigen::Vector2d(g.nx, g.ny));
+  return g;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double grid_mm) {
+  const Grid g = calibration_grid(anchor_box(model), grid_mm);
   std::vector<Eigen::Vector2d> out;
-  const int nx = static_cast<int>(std::floor((hi.x() - lo.x()) / grid_mm));
-  const int ny = static_cast<int>(std::floor((hi.y() - lo.y()) / grid_mm));
-  // Centre the grid in the bounding box so the candidates are symmetric on a symmetric robot.
-  const Eigen::Vector2d start = lo + 0.5 * ((hi - lo) - grid_mm * Eigen::Vector2d(nx, ny));
-  for (int iy = 0; iy <= ny; ++iy) {
-    for (int ix = 0; ix <= nx; ++ix) {
-      const Eigen::Vector2d q = start + grid_mm * Eigen::Vector2d(ix, iy);
-      // Feasible with room around it: a pose on the very edge of the workspace (a cable at its
-      // length limit, the margin) is refused as a path's start once re-expressed in a slightly
-      // different model, or after the hanging states of a calibration.
-      bool ok = true;
-      for (const Eigen::Vector2d& d : {Eigen::Vector2d(0, 0), Eigen::Vector2d(kRoom_mm, 0), Eigen::Vector2d(-kRoom_mm, 0),
-                                      Eigen::Vector2d(0, kRoom_mm), Eigen::Vector2d(0, -kRoom_mm)}) {
-        ok = ok && check_pose_feasible(model, q + d).ok;
-      }
-      if (ok) out.push_back(q);
+  for (int iy = 0; iy <= g.ny; ++iy) {
+    for (int ix = 0; ix <= g.nx; ++ix) {
+      const Eigen::Vector2d q = g.start + grid_mm * Eigen::Vector2d(ix, iy);
+      if (feasible_with_room(model, q)) out.push_back(q);
     }
   }
   return out;
+}
+
+Result<std::vector<Eigen::Vector2d>> plan_verification_poses(const RobotModel& model, const CalibrationConfig& cal,
+                                                             int count, unsigned seed, const Eigen::Vector2d& from) {
+  if (count < 1) return fail("the number of poses must be at least 1");
+  const Box b = anchor_box(model);
+  const double grid_mm = cal.plan_grid_mm;
+  const Grid g = calibration_grid(b, grid_mm);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(b.lo.x(), b.hi.x()), uy(b.lo.y(), b.hi.y());
+  std::vector<Eigen::Vector2d> out;
+  // The workspace covers a good part of the anchors' box: a thousand draws per pose is far more
+  // than any robot the configuration check accepts needs; a failure says so instead of looping.
+  for (long tries = 0; static_cast<int>(out.size()) < count && tries < 1000L * count; ++tries) {
+    const Eigen::Vector2d q(ux(rng), uy(rng));
+    const Eigen::Vector2d cell = (q - g.start) / grid_mm;
+    const Eigen::Vector2d nearest = g.start + grid_mm * Eigen::Vector2d(std::round(cell.x()), std::round(cell.y()));
+    if ((q - nearest).norm() < 0.25 * grid_mm || !feasible_with_room(model, q)) continue;
+    out.push_back(q);
+  }
+  if (static_cast<int>(out.size()) < count) {
+    return fail(fmt::format("only {} of {} verification poses found in the workspace", out.size(), count));
+  }
+  return order_for_travel(std::move(out), from, from);
 }
 
 Result<std::vector<Eigen::Vector2d>> plan_calibration_poses(const RobotModel& model, const CalibrationConfig& cal,

@@ -101,7 +101,9 @@ CommandAck Controller::submit(const ControllerCommand& cmd, double now_s) {
     ack.reason = refusal(cmd, why);
     return ack;
   }
+  // A verification measures the model itself: no camera correction on the way.
   const bool will_servo = cmd.kind != CommandKind::home && cmd.kind != CommandKind::calibrate &&
+                          cmd.kind != CommandKind::verify &&
                           status_.measured_valid && status_.measurement_age_s < cfg_.servo.lost_timeout_s;
   // Paths are planned where the effector is: with the visual correction that is the planned pose
   // (the correction maps it to what the board is told); without it, the commanded pose.
@@ -124,7 +126,8 @@ CommandAck Controller::submit_immediate(const ControllerCommand& cmd, double now
   switch (cmd.kind) {
     case CommandKind::stop:
       if (phase_ == Phase::streaming) loop_.request_stop();
-      if (status_.mode == Mode::homing || status_.mode == Mode::calibrating || status_.mode == Mode::moving) {
+      if (status_.mode == Mode::homing || status_.mode == Mode::calibrating || status_.mode == Mode::moving ||
+          status_.mode == Mode::verifying) {
         if (phase_ != Phase::streaming) {
           status_.mode = Mode::holding;
           finish(false, "stopped");
@@ -194,6 +197,14 @@ Result<Path> Controller::plan_command(const ControllerCommand& cmd, const Eigen:
       ramp_to_mm_ = arrival_offset_mm();
       return make_line(from, calibration_poses_.front());
     }
+    case CommandKind::verify: {
+      const int count = cmd.args.empty() ? kDefaultVerifyPoses : static_cast<int>(cmd.args[0]);
+      const auto seed = cmd.args.size() > 1 ? static_cast<unsigned>(cmd.args[1]) : 1U;
+      auto poses = calib::plan_verification_poses(model_, cfg_.calibration, count, seed, from);
+      if (!poses) return fail("cannot plan verification poses: " + poses.error().message);
+      verify_poses_ = std::move(*poses);
+      return make_line(from, verify_poses_.front());
+    }
     default:
       return fail("unsupported command");
   }
@@ -202,6 +213,7 @@ Result<Path> Controller::plan_command(const ControllerCommand& cmd, const Eigen:
 Result<void> Controller::start_job(const ControllerCommand& cmd, const Path& path, bool will_servo, double now_s) {
   const Mode mode = cmd.kind == CommandKind::home        ? Mode::homing
                     : cmd.kind == CommandKind::calibrate ? Mode::calibrating
+                    : cmd.kind == CommandKind::verify    ? Mode::verifying
                                                          : Mode::moving;
   // The visual correction runs during paths when the camera is delivering; homing and
   // calibration measure at rest instead (calibration must record the uncorrected steps).
@@ -621,6 +633,7 @@ void Controller::after_move(double now_s) {
       begin_measurement(now_s);
       break;
     case Mode::homing:
+    case Mode::verifying:
       begin_measurement(now_s);
       break;
     case Mode::moving:
@@ -681,6 +694,8 @@ void Controller::after_measurement(const Eigen::Vector2d& mean, double sigma, bo
     homing_measured(mean, sigma, found, now_s);
   } else if (status_.mode == Mode::calibrating) {
     calibration_measured(mean, sigma, found, now_s);
+  } else if (status_.mode == Mode::verifying) {
+    verification_measured(mean, found, now_s);
   }
 }
 
@@ -788,6 +803,41 @@ void Controller::calibration_measured(const Eigen::Vector2d& mean, double sigma,
     calibration_returning_ = false;
     start_solve();
   }
+}
+
+// A verification pose measured at rest: its landing error as the camera sees it (the model
+// commanded the pose, nothing corrected it), then the next pose, or the summary.
+void Controller::verification_measured(const Eigen::Vector2d& mean, bool found, double now_s) {
+  const auto k = static_cast<std::size_t>(status_.homing.iterations);
+  status_.homing.error_mm[k] = found ? (mean - verify_poses_[k]).norm() : -1.0;  // -1: not seen
+  status_.homing.iterations = static_cast<int>(k) + 1;
+  if (k + 1 < verify_poses_.size()) {
+    if (auto r = start_move(make_line(status_.commanded_mm, verify_poses_[k + 1]), now_s); !r) {
+      status_.mode = Mode::holding;
+      finish(false, "verify: " + r.error().message);
+    }
+    return;
+  }
+  double sum2 = 0, max_mm = 0;
+  int seen = 0;
+  for (std::size_t i = 0; i <= k; ++i) {
+    const double e = status_.homing.error_mm[i];
+    if (e < 0) continue;
+    sum2 += e * e;
+    max_mm = std::max(max_mm, e);
+    ++seen;
+  }
+  status_.mode = Mode::holding;
+  char why[200];
+  if (seen == 0) {
+    std::snprintf(why, sizeof why, "verify: the camera did not see the effector at any of the %zu poses", k + 1);
+    finish(false, why);
+    return;
+  }
+  std::snprintf(why, sizeof why,
+                "verify: landing error at %d of %zu poses, camera-measured: RMS %.3f mm, max %.3f mm", seen, k + 1,
+                std::sqrt(sum2 / seen), max_mm);
+  finish(true, why);
 }
 
 void Controller::start_solve() {

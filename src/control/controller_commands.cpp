@@ -13,6 +13,7 @@ const char* to_string(Mode m) {
     case Mode::calibrating: return "calibrating";
     case Mode::homing: return "homing";
     case Mode::moving: return "moving";
+    case Mode::verifying: return "verifying";
     case Mode::holding: return "holding";
     case Mode::fault: return "fault";
   }
@@ -49,6 +50,7 @@ constexpr CommandSpec kCommands[] = {
     {"estop", CommandKind::estop, 0, 0, false, "estop"},
     {"clear", CommandKind::clear, 0, 0, false, "clear"},
     {"calibrate", CommandKind::calibrate, 0, 1, false, "calibrate [POSES]"},
+    {"verify", CommandKind::verify, 0, 2, false, "verify [POSES [SEED]]"},
 };
 
 // An unknown name as the refusal shows it: untrusted input of any size and any bytes, so at most
@@ -70,11 +72,14 @@ std::string echoed_name(std::string_view name) {
   if (name.size() > kEchoMax) shown += "... (" + std::to_string(name.size()) + " bytes)";
   return shown;
 }
+
+// calibrate and verify take counts, not a SPEED: they move at the configured speeds.
+bool takes_speed(CommandKind k) { return k != CommandKind::calibrate && k != CommandKind::verify; }
 }  // namespace
 
 std::optional<double> command_speed_mm_s(const ControllerCommand& cmd) {
   for (const auto& spec : kCommands) {
-    if (spec.kind != cmd.kind || spec.kind == CommandKind::calibrate) continue;
+    if (spec.kind != cmd.kind || !takes_speed(spec.kind)) continue;
     if (static_cast<int>(cmd.args.size()) == spec.max_args && spec.max_args > spec.min_args) return cmd.args.back();
   }
   return std::nullopt;
@@ -107,7 +112,13 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
     if (spec.kind == CommandKind::calibrate && n == 1 && (args[0] < 4 || args[0] != std::floor(args[0]))) {
       return fail("malformed command: calibrate POSES must be a whole number of at least 4");
     }
-    if (spec.kind != CommandKind::calibrate && n == spec.max_args && n > spec.min_args && !(args[n - 1] > 0)) {
+    if (spec.kind == CommandKind::verify && n >= 1 && (args[0] < 1 || args[0] > kMaxVerifyPoses || args[0] != std::floor(args[0]))) {
+      return fail("malformed command: verify POSES must be a whole number from 1 to " + std::to_string(kMaxVerifyPoses));
+    }
+    if (spec.kind == CommandKind::verify && n == 2 && (args[1] < 0 || args[1] > 4294967295.0 || args[1] != std::floor(args[1]))) {
+      return fail("malformed command: verify SEED must be a whole number from 0 to 4294967295");
+    }
+    if (takes_speed(spec.kind) && n == spec.max_args && n > spec.min_args && !(args[n - 1] > 0)) {
       return fail("malformed command: " + std::string(name) + " SPEED must be greater than 0 mm/s");
     }
     ControllerCommand c;
@@ -119,7 +130,7 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
   }
   const std::string shown = echoed_name(name);
   return fail("malformed command: unknown command '" + shown +
-              "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate)");
+              "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate, verify)");
 }
 
 void load_path_points(ControllerCommand& cmd) {

@@ -12,7 +12,8 @@ namespace {
 constexpr double kStateRate_hz = 100.0;
 
 bool moving_mode(control::Mode m) {
-  return m == control::Mode::moving || m == control::Mode::homing || m == control::Mode::calibrating;
+  return m == control::Mode::moving || m == control::Mode::homing || m == control::Mode::calibrating ||
+         m == control::Mode::verifying;
 }
 
 std::string under(const std::string& dir, const char* name) { return dir.empty() ? "" : dir + "/" + name; }

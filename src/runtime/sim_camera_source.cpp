@@ -50,7 +50,7 @@ SimCameraSource::~SimCameraSource() {
 }
 
 Result<std::unique_ptr<SimCameraSource>> SimCameraSource::create(const Config& cfg, PoseFn pose, bool render_thread,
-                                                                 bool hand_over_jpeg) {
+                                                                 bool hand_over_jpeg, std::int64_t start_ns) {
   if (!pose) return fail("sim camera: no pose callback");
   auto cam = sim::SimCamera::create(sim_nominal_robot(cfg), sim_nominal_drives(cfg), cfg.vision, cfg.sim);
   if (!cam) return std::unexpected(cam.error());
@@ -60,6 +60,12 @@ Result<std::unique_ptr<SimCameraSource>> SimCameraSource::create(const Config& c
   o.scene = cfg.sim.camera.scene;
   o.render_thread = render_thread;
   o.hand_over_jpeg = hand_over_jpeg;
+  for (const SimFault& f : cfg.sim.faults) {
+    if (f.kind == SimFault::Kind::camera) o.camera_bumps.push_back(f);
+  }
+  std::stable_sort(o.camera_bumps.begin(), o.camera_bumps.end(),
+                   [](const SimFault& a, const SimFault& b) { return a.at_s < b.at_s; });
+  o.start_ns = start_ns > 0 ? start_ns : io::monotonic_now_ns();
   return std::make_unique<SimCameraSource>(std::move(*cam), std::move(pose), std::move(o));
 }
 
@@ -91,9 +97,18 @@ bool SimCameraSource::next_exposure(std::int64_t until_ns, std::int64_t& exposur
 }
 
 Result<void> SimCameraSource::render(std::int64_t exposure_ns, std::vector<std::uint8_t>& jpeg) {
-  (void)exposure_ns;  // the pose is sampled now, at the exposure
-  last_pose_mm_ = pose_();
+  if (auto b = apply_due_bumps(exposure_ns); !b) return b;
+  last_pose_mm_ = pose_();  // sampled now, at the exposure
   return camera_->render_jpeg(last_pose_mm_, jpeg);
+}
+
+Result<void> SimCameraSource::apply_due_bumps(std::int64_t exposure_ns) {
+  const double t_s = static_cast<double>(exposure_ns - options_.start_ns) * 1e-9;
+  while (bumps_applied_ < options_.camera_bumps.size() && options_.camera_bumps[bumps_applied_].at_s <= t_s) {
+    const SimFault& f = options_.camera_bumps[bumps_applied_++];
+    if (auto ok = camera_->bump(f.amount); !ok) return ok;
+  }
+  return {};
 }
 
 Result<io::GrabStatus> SimCameraSource::deliver(std::vector<std::uint8_t>& jpeg, io::FrameBuffer& into) {

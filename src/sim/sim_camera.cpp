@@ -7,6 +7,7 @@
 #include <cstring>
 #include <span>
 
+#include <Eigen/LU>
 #include <opencv2/core.hpp>
 #include <turbojpeg.h>
 
@@ -196,6 +197,78 @@ Result<void> SimCamera::build_static() {
   tj_capacity_ = tjBufSize(width_, height_, TJSAMP_420);
   tj_buffer_ = tjAlloc(static_cast<int>(tj_capacity_));
   if (tj_buffer_ == nullptr) return fail("sim camera: out of memory for the JPEG buffer");
+  return {};
+}
+
+namespace {
+
+// The placement turned by (dtx, dty) degrees of tilt about the camera's own centre (not about
+// the target, as changing the tilts alone would: that orbits the camera and keeps the target on
+// the principal point). The new target is where the turned optical axis meets the board.
+Result<CameraPlacement> turned_about_centre(const CameraIntrinsics& intrinsics, const CameraPlacement& p0, double dtx,
+                                            double dty) {
+  auto m0 = CameraModel::create(intrinsics, p0);
+  if (!m0) return std::unexpected(m0.error());
+  const Eigen::Vector3d centre = -m0->rotation().transpose() * m0->translation_mm();
+  CameraPlacement p = p0;
+  p.tilt_x_deg += dtx;
+  p.tilt_y_deg += dty;
+  auto m = CameraModel::create(intrinsics, p);
+  if (!m) return std::unexpected(m.error());
+  const Eigen::Vector3d axis = m->rotation().row(2).transpose();
+  if (std::abs(axis.z()) < 1e-6) return fail("the camera would look along the board");
+  const double s = (p0.target_mm.z() - centre.z()) / axis.z();
+  if (!(s > 0)) return fail("the camera would look away from the board");
+  p.target_mm = centre + s * axis;
+  p.distance_mm = s;
+  return p;
+}
+
+}  // namespace
+
+Result<void> SimCamera::bump(const Eigen::Vector2d& shift_px) {
+  if (!shift_px.allFinite()) return fail("sim camera: bump: non-finite shift");
+  // The tilts that move the image of the board point at the image centre by shift_px: two
+  // Newton steps with finite-difference derivatives (the angles are a fraction of a degree).
+  const CameraPlacement p0 = spec_.placement;
+  const Eigen::Vector3d board_point = p0.target_mm;
+  const auto image_after = [&](double dtx, double dty) -> Result<Eigen::Vector2d> {
+    auto p = turned_about_centre(spec_.camera, p0, dtx, dty);
+    if (!p) return std::unexpected(p.error());
+    auto m = CameraModel::create(spec_.camera, *p);
+    if (!m) return std::unexpected(m.error());
+    return m->project(board_point);
+  };
+  auto start = image_after(0, 0);
+  if (!start) return fail("sim camera: bump: " + start.error().message);
+  const Eigen::Vector2d wanted = *start + shift_px;
+  constexpr double kStep_deg = 0.01;
+  Eigen::Vector2d d_deg = Eigen::Vector2d::Zero();
+  for (int iter = 0; iter < 2; ++iter) {
+    auto at = image_after(d_deg.x(), d_deg.y());
+    auto ax = image_after(d_deg.x() + kStep_deg, d_deg.y());
+    auto ay = image_after(d_deg.x(), d_deg.y() + kStep_deg);
+    if (!at || !ax || !ay) return fail("sim camera: bump: the camera cannot be turned there");
+    Eigen::Matrix2d j;
+    j.col(0) = (*ax - *at) / kStep_deg;
+    j.col(1) = (*ay - *at) / kStep_deg;
+    if (std::abs(j.determinant()) < 1e-9) return fail("sim camera: bump: turning the camera does not move the image");
+    d_deg += j.inverse() * (wanted - *at);
+  }
+  auto p = turned_about_centre(spec_.camera, p0, d_deg.x(), d_deg.y());
+  if (!p) return fail("sim camera: bump: " + p.error().message);
+  auto cam = CameraModel::create(spec_.camera, *p);
+  if (!cam) return std::unexpected(cam.error());
+  const CameraModel camera_before = camera_;
+  spec_.placement = *p;
+  camera_ = *cam;
+  if (auto t = scene_truth(spec_, 0.5 * (spec_.pulleys_mm[0] + spec_.pulleys_mm[2])); !t) {
+    spec_.placement = p0;
+    camera_ = camera_before;
+    return fail("sim camera: bump: " + t.error().message);
+  }
+  if (auto ok = paint_static_layer(); !ok) return ok;
+  build_optics();
   return {};
 }
 

@@ -24,13 +24,19 @@ SimFault parse_fault(YamlMap& f) {
     out.kind = SimFault::Kind::drum;
   } else if (kind == "anchor") {
     out.kind = SimFault::Kind::anchor;
+  } else if (kind == "camera") {
+    out.kind = SimFault::Kind::camera;
   } else {
-    f.fail("kind", "expected one of creep, slip, drum, anchor; got '" + kind + "'");
+    f.fail("kind", "expected one of creep, slip, drum, anchor, camera; got '" + kind + "'");
   }
-  f.require(out.kind == SimFault::Kind::anchor ? "anchor" : "cable", out.index, Range{0, kCables - 1});
+  if (out.kind != SimFault::Kind::camera) {
+    f.require(out.kind == SimFault::Kind::anchor ? "anchor" : "cable", out.index, Range{0, kCables - 1});
+  }
   f.require("at_s", out.at_s, Range{0, 1e7});
   if (out.kind == SimFault::Kind::creep) f.require("duration_s", out.duration_s, Range{1e-3, 1e7});
-  if (out.kind == SimFault::Kind::anchor) {
+  if (out.kind == SimFault::Kind::camera) {
+    f.require("px", out.amount, Range{-100, 100});
+  } else if (out.kind == SimFault::Kind::anchor) {
     f.require("mm", out.amount, Range{-100, 100});
   } else if (out.kind == SimFault::Kind::drum) {
     f.require("percent", out.amount.x(), Range{-10, 10});

@@ -18,7 +18,8 @@ void apply_fault(const SimFault& f, RobotConfig& robot, DrivesConfig& drives) {
     // that fraction of it (a jump the drift monitor sees as the drum's diameter).
     case SimFault::Kind::drum: (*drives.effective_diameter_mm)[i] *= 1.0 + f.amount.x() / 100.0; break;
     case SimFault::Kind::anchor: robot.anchors_mm[i] += f.amount; break;
-    case SimFault::Kind::creep: break;
+    case SimFault::Kind::creep:
+    case SimFault::Kind::camera: break;  // creep: over time (SimRobot::truth_at); camera: the renderer's
   }
 }
 
@@ -42,7 +43,10 @@ Result<SimRobot> SimRobot::create(const RobotConfig& nominal_robot, const Drives
   std::vector<Phase> phases;
   phases.push_back({kBeforeFaults_s, std::move(*truth)});
   std::vector<SimFault> sudden, creeps;
-  for (const SimFault& f : sim.faults) (f.kind == SimFault::Kind::creep ? creeps : sudden).push_back(f);
+  for (const SimFault& f : sim.faults) {
+    if (f.kind == SimFault::Kind::camera) continue;  // the robot is where it was
+    (f.kind == SimFault::Kind::creep ? creeps : sudden).push_back(f);
+  }
   std::stable_sort(sudden.begin(), sudden.end(), [](const SimFault& a, const SimFault& b) { return a.at_s < b.at_s; });
   for (const SimFault& f : sudden) {
     if (!drives.effective_diameter_mm) drives.effective_diameter_mm = phases.back().truth.drives().effective_diameter_mm;

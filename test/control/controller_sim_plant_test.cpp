@@ -14,6 +14,7 @@
 
 #include "board_double.hpp"
 #include "cdpr/calib/geometry_calibration.hpp"
+#include "cdpr/calib/pose_planner.hpp"
 #include "cdpr/calib/samples.hpp"
 #include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
@@ -378,6 +379,38 @@ TEST(ControllerSimPlant, CircleAndSquareWithTheVisualCorrectionAfterCalibration)
   }
   EXPECT_GT(circle_before.camera.max_mm, 2 * circle_after.camera.max_mm);
   EXPECT_GT(square_before.camera.max_mm, 2 * square_after.camera.max_mm);
+}
+
+// verify measures the model's own landing error: each pose commanded through the model alone,
+// measured at rest by the camera; against the simulator's true landing of the same steps.
+TEST(ControllerSimPlant, VerifyMeasuresTheModelsLandingErrorAtUnvisitedPoses) {
+  SimRig rig(sim_config(), 5);
+  for (int i = 0; i < 50; ++i) rig.step();
+  ASSERT_TRUE(rig.send(1, "goto", {430, 420}).accepted);  // a correction in effect before
+  ASSERT_TRUE(rig.run_until_finished(1));
+  const Eigen::Vector2d from = rig.ctl->status().commanded_mm;
+  const auto poses = *calib::plan_verification_poses(rig.ctl->model(), rig.cfg.calibration, 12, 9, from);
+  const CommandAck ack = rig.send(2, "verify", {12, 9});
+  ASSERT_TRUE(ack.accepted) << ack.reason;
+  EXPECT_EQ(rig.ctl->status().mode, Mode::verifying);
+  ASSERT_TRUE(rig.run_until_finished(2));
+  const ControllerStatus& s = rig.ctl->status();
+  ASSERT_TRUE(s.finished_ok) << s.finished_reason;
+  EXPECT_NE(s.finished_reason.find("RMS"), std::string::npos) << s.finished_reason;
+  ASSERT_EQ(s.homing.iterations, 12);
+  EXPECT_EQ(s.correction_mm, Eigen::Vector2d::Zero());
+  double worst_diff_mm = 0, mean_true_mm = 0;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const Eigen::Vector2d& p = poses[k];
+    const double truth = (rig.sim.pose_for_steps(rig.ctl->model().steps_for_pose(p), p).pose_mm - p).norm();
+    worst_diff_mm = std::max(worst_diff_mm, std::abs(s.homing.error_mm[k] - truth));
+    mean_true_mm += truth / static_cast<double>(poses.size());
+  }
+  std::printf("[ measured ] verify, nominal model: true landing error mean %.3f mm; camera-measured within %.3f mm of it\n",
+              mean_true_mm, worst_diff_mm);
+  EXPECT_GT(mean_true_mm, 1.0);  // the nominal model is millimetres off: the check has something to see
+  EXPECT_LT(worst_diff_mm, 0.08);  // the camera noise (0.03 mm a frame), averaged at rest
+  EXPECT_EQ(rig.ctl->status().commanded_steps, rig.ctl->model().steps_for_pose(poses.back()));
 }
 
 }  // namespace

@@ -264,6 +264,13 @@ TEST(Controller, RefusesBadCommandsAndNothingMoves) {
   EXPECT_FALSE(parse_command(5, "dance", {}, "").has_value());
   EXPECT_FALSE(parse_command(6, "goto", std::vector<double>{std::nan(""), 1}, "").has_value());
   EXPECT_FALSE(parse_command(7, "calibrate", std::vector<double>{2.5}, "").has_value());
+  EXPECT_FALSE(parse_command(7, "verify", std::vector<double>{0}, "").has_value());
+  EXPECT_FALSE(parse_command(7, "verify", std::vector<double>{kMaxVerifyPoses + 1.0}, "").has_value());
+  EXPECT_FALSE(parse_command(7, "verify", std::vector<double>{10, -1}, "").has_value());
+  EXPECT_FALSE(parse_command(7, "verify", std::vector<double>{10, 1.5}, "").has_value());
+  EXPECT_FALSE(parse_command(7, "verify", std::vector<double>{10, 1, 100}, "").has_value());
+  ASSERT_TRUE(parse_command(7, "verify", std::vector<double>{10, 4}, "").has_value());
+  EXPECT_FALSE(command_speed_mm_s(*parse_command(7, "verify", std::vector<double>{10, 4}, "")).has_value());
 
   ASSERT_TRUE(rig.send(8, "goto", {500, 500}).accepted);
   const CommandAck busy = rig.send(9, "goto", {400, 400});

@@ -103,6 +103,61 @@ TEST(SimCameraSource, PacesStampsSamplesThePoseOncePerFrameAndDetects) {
   }
 }
 
+// A camera fault (sim.faults kind camera): from its time on, the frames show the camera turned
+// about its centre by the given image shift. The detector notices the fixed landmarks moved and
+// refits them on the first such frame; the effector measured against them then moves by what
+// the turn's perspective does to the two-landmark measurement (printed: that is the effect the
+// drift monitor has to notice), while it stays found.
+TEST(SimCameraSource, ACameraBumpTurnsTheCameraAndTheLandmarksAreRefitted) {
+  Config cfg = sim_config();
+  cfg.sim.camera.rate_hz = 100;
+  SimFault bump;
+  bump.kind = SimFault::Kind::camera;
+  bump.at_s = 0.5;  // after the source is made (the times count from then)
+  bump.amount = Eigen::Vector2d(3.0, -2.0);
+  cfg.sim.faults = {bump};
+  const Eigen::Vector2d pose(512.3, 333.3);
+  auto det = detector_for(cfg);
+  auto src = SimCameraSource::create(cfg, [&] { return pose; });
+  ASSERT_TRUE(src) << src.error().message;
+  const auto before = (*src)->camera().truth(pose);
+  ASSERT_TRUE(before);
+  io::FrameBuffer frame(1920, 1080);
+  const double tilt_before_deg = (*src)->camera().spec().placement.tilt_x_deg;
+  long refits_at_bump = -1;
+  double worst_before_mm = 0, worst_after_mm = 0;
+  int frames_before = 0, frames_after = 0;
+  for (int i = 0; i < 400 && frames_after < 5; ++i) {
+    auto st = (*src)->grab(frame, 1.0);
+    ASSERT_TRUE(st) << st.error().message;
+    ASSERT_EQ(*st, io::GrabStatus::frame);
+    const long refits_before = det.fixed_refits();
+    const double e = effector_error_mm(det.detect(frame.view()), pose);
+    const bool turned = (*src)->camera().spec().placement.tilt_x_deg != tilt_before_deg;
+    if (turned && refits_at_bump < 0) refits_at_bump = det.fixed_refits() - refits_before;
+    (turned ? worst_after_mm : worst_before_mm) = std::max(turned ? worst_after_mm : worst_before_mm, e);
+    ++(turned ? frames_after : frames_before);
+  }
+  ASSERT_GT(frames_before, 0);
+  ASSERT_GT(frames_after, 0);
+  EXPECT_LT(worst_before_mm, 0.1);
+  EXPECT_LT(worst_after_mm, 2.0);  // found, and near: a bump is not a lost landmark
+  // Every fixed landmark refitted on the first frame of the turned camera (not at its periodic age).
+  EXPECT_EQ(refits_at_bump, static_cast<long>(cfg.vision.fixed_landmarks.size()));
+  const auto after = (*src)->camera().truth(pose);
+  ASSERT_TRUE(after);
+  // The image moved by the bump (the landmarks away from the image centre a little differently:
+  // the camera turned, it did not slide).
+  for (std::size_t k = 0; k < before->landmarks.size(); ++k) {
+    const Eigen::Vector2d moved = after->landmarks[k].center_px - before->landmarks[k].center_px;
+    EXPECT_NEAR(moved.x(), 3.0, 0.75) << before->landmarks[k].name;
+    EXPECT_NEAR(moved.y(), -2.0, 0.75) << before->landmarks[k].name;
+  }
+  std::printf("[ measured ] camera bumped by (3, -2) px at (%.1f, %.1f) mm: effector error %.3f mm before (%d frames), "
+              "%.3f mm after (%d frames)\n",
+              pose.x(), pose.y(), worst_before_mm, frames_before, worst_after_mm, frames_after);
+}
+
 TEST(SimCameraSource, TimesOutBeforeTheNextFrameAndHoldsFramesBackByTheLatency) {
   Config cfg = sim_config();
   cfg.sim.camera.rate_hz = 2;

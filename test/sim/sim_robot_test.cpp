@@ -175,9 +175,24 @@ TEST(SimRobot, FaultsChangeTheTrueRobotAtTheirTimes) {
   EXPECT_EQ(sim->pose_for_steps(steps, base.home_mm(), 50).pose_mm, sim->pose_for_steps(steps).pose_mm);
 }
 
+// A camera fault is the renderer's (SimCameraSource): the robot stays where it is.
+TEST(SimRobot, ACameraFaultLeavesTheRobotAlone) {
+  const Config cfg = parse_config(std::string(kBase) + "sim:\n  faults:\n    - {kind: camera, px: [3, -2], at_s: 10}\n", "t.yaml");
+  ASSERT_EQ(cfg.sim.faults.size(), 1u);
+  EXPECT_EQ(cfg.sim.faults[0].kind, SimFault::Kind::camera);
+  EXPECT_EQ(cfg.sim.faults[0].amount, Eigen::Vector2d(3, -2));
+  auto sim = sim::SimRobot::create(cfg.robot, cfg.drives, cfg.sim);
+  ASSERT_TRUE(sim) << sim.error().message;
+  const MotorSteps steps = sim->nominal().steps_for_pose(Eigen::Vector2d(380, 520));
+  EXPECT_EQ(sim->pose_for_steps(steps, sim->truth().home_mm(), 5).pose_mm,
+            sim->pose_for_steps(steps, sim->truth().home_mm(), 50).pose_mm);
+}
+
 TEST(SimRobot, ABadFaultIsAConfigError) {
   for (const char* bad : {"    - {kind: snap, cable: 2, mm: 0.5, at_s: 1}\n", "    - {kind: slip, cable: 4, mm: 0.5, at_s: 1}\n",
-                          "    - {kind: creep, cable: 1, mm: 1, at_s: 1}\n", "    - {kind: anchor, anchor: 0, mm: 1, at_s: 1}\n"}) {
+                          "    - {kind: creep, cable: 1, mm: 1, at_s: 1}\n", "    - {kind: anchor, anchor: 0, mm: 1, at_s: 1}\n",
+                          "    - {kind: camera, px: 3, at_s: 1}\n", "    - {kind: camera, px: [3, 200], at_s: 1}\n",
+                          "    - {kind: camera, cable: 1, px: [3, 0], at_s: 1}\n"}) {
     try {
       (void)parse_config(std::string(kBase) + "sim:\n  faults:\n" + bad, "t.yaml");
       ADD_FAILURE() << "accepted: " << bad;

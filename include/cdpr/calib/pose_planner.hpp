@@ -32,6 +32,14 @@ std::vector<Eigen::Vector2d> candidate_poses(const RobotModel& model, double gri
 Result<std::vector<Eigen::Vector2d>> plan_calibration_poses(const RobotModel& model, const CalibrationConfig& cal,
                                                             int count, bool steps_only);
 
+/// `count` poses for checking a calibration where it never measured: uniformly random over the
+/// workspace (seeded, so a check can be repeated at the same poses), each feasible with the
+/// same room as a calibration candidate, and at least a quarter of calibration.plan_grid_mm
+/// away from every grid point the calibration planner chooses from (so whatever model plans a
+/// calibration, none of these poses is one of its poses). In visiting order from `from`.
+Result<std::vector<Eigen::Vector2d>> plan_verification_poses(const RobotModel& model, const CalibrationConfig& cal,
+                                                             int count, unsigned seed, const Eigen::Vector2d& from);
+
 /// Length of the polyline from -> poses... -> to, mm.
 double travel_mm(const Eigen::Vector2d& from, const std::vector<Eigen::Vector2d>& poses, const Eigen::Vector2d& to);
 

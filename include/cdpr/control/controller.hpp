@@ -42,17 +42,22 @@
 
 namespace cdpr::control {
 
-enum class Mode { idle, calibrating, homing, moving, holding, fault };
+enum class Mode { idle, calibrating, homing, moving, verifying, holding, fault };
 const char* to_string(Mode m);
 
-enum class CommandKind { home, go_to, line, circle, square, path, stop, estop, clear, calibrate };
+enum class CommandKind { home, go_to, line, circle, square, path, stop, estop, clear, calibrate, verify };
 const char* to_string(CommandKind k);
+
+/// verify: poses when the command names none, and at most (one error each in HomingReport).
+inline constexpr int kDefaultVerifyPoses = 30;
+inline constexpr int kMaxVerifyPoses = Homing::kMaxIterations;
 
 struct ControllerCommand {
   std::int64_t id = 0;
   CommandKind kind = CommandKind::stop;
-  /// goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | path | calibrate [N];
-  /// every motion command but calibrate may end with a SPEED, mm/s (command_speed_mm_s()).
+  /// goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | path | calibrate [N] |
+  /// verify [N [SEED]];
+  /// every motion command but calibrate and verify may end with a SPEED, mm/s (command_speed_mm_s()).
   std::vector<double> args;
   std::string text;          ///< path: the polyline CSV file
   /// path: the polyline read from `text` by load_path_points() (off the control thread), or
@@ -89,7 +94,9 @@ struct EffectorMeasurement {
   Eigen::Vector2d sigma_mm = Eigen::Vector2d::Zero();
 };
 
-/// One homing run, like the starting paper's table: error after each measurement.
+/// One homing run, like the starting paper's table: error after each measurement. A goto's checks
+/// at rest fill it the same way, and a verification with each pose's landing error (-1: the
+/// camera did not see the effector there).
 struct HomingReport {
   int iterations = 0;
   std::array<double, Homing::kMaxIterations> error_mm{};
@@ -255,6 +262,7 @@ class Controller {
   void after_measurement(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
   void homing_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
   void calibration_measured(const Eigen::Vector2d& mean, double sigma, bool found, double now_s);
+  void verification_measured(const Eigen::Vector2d& mean, bool found, double now_s);
   void refresh_corrections();
   void measure_tick(const EffectorMeasurement& m, double now_s);
   void on_solved(const Result<calib::GeometryCalibration>& result);
@@ -313,6 +321,7 @@ class Controller {
   /// would otherwise stay in the end point.
   std::optional<Eigen::Vector2d> arrival_target_mm_;
   std::vector<Eigen::Vector2d> calibration_poses_;
+  std::vector<Eigen::Vector2d> verify_poses_;  ///< of the running verification, in visiting order
   /// 0: at the pose (model lengths); 1: lower cables paid out (hanging); 2: lower cables pulled
   /// (measured first on arrival, the travel having pulled them).
   int calibration_state_ = 0;

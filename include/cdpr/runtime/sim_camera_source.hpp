@@ -40,6 +40,10 @@ struct SimCameraSourceOptions {
   std::string scene = "clean";  ///< for describe()
   bool render_thread = false;   ///< render on a thread of its own (else inside grab())
   bool hand_over_jpeg = false;  ///< deliver the JPEG bytes, not decoded planes
+  /// sim.faults of kind camera: at at_s after start_ns the camera is bumped by amount px
+  /// (SimCamera::bump), once each, in time order.
+  std::vector<SimFault> camera_bumps;
+  std::int64_t start_ns = 0;  ///< CLOCK_MONOTONIC ns the faults' times count from
 };
 
 class SimCameraSource final : public io::FrameSource {
@@ -51,10 +55,12 @@ class SimCameraSource final : public io::FrameSource {
   ~SimCameraSource() override;
   SimCameraSource(const SimCameraSource&) = delete;
   SimCameraSource& operator=(const SimCameraSource&) = delete;
-  /// The camera and options of a config's sim.camera section (inline, decoded planes; the
-  /// daemon sets render_thread and hand_over_jpeg).
+  /// The camera and options of a config's sim.camera section and its camera faults (inline,
+  /// decoded planes; the daemon sets render_thread and hand_over_jpeg, and start_ns: when its
+  /// simulator started, else now).
   static Result<std::unique_ptr<SimCameraSource>> create(const Config& cfg, PoseFn pose,
-                                                         bool render_thread = false, bool hand_over_jpeg = false);
+                                                         bool render_thread = false, bool hand_over_jpeg = false,
+                                                         std::int64_t start_ns = 0);
 
   /// Waits up to timeout_s for the next frame (else GrabStatus::timeout) and delivers it into
   /// `into` after exposure + latency_s; inline, this samples the pose, renders and encodes.
@@ -86,6 +92,8 @@ class SimCameraSource final : public io::FrameSource {
   /// returns the exposure time and sequence number of the frame to take.
   bool next_exposure(std::int64_t until_ns, std::int64_t& exposure_ns, std::uint64_t& sequence);
   Result<void> render(std::int64_t exposure_ns, std::vector<std::uint8_t>& jpeg);
+  /// The camera bumps due at this exposure (render thread, or grab()'s caller inline).
+  Result<void> apply_due_bumps(std::int64_t exposure_ns);
   Result<io::GrabStatus> deliver(std::vector<std::uint8_t>& jpeg, io::FrameBuffer& into);
   Result<io::GrabStatus> grab_rendered(io::FrameBuffer& into, double timeout_s);
   void render_loop();
@@ -97,6 +105,7 @@ class SimCameraSource final : public io::FrameSource {
   std::int64_t latency_ns_ = 0;
   std::int64_t next_due_ns_ = 0;
   std::uint64_t sequence_ = 0;
+  std::size_t bumps_applied_ = 0;
   std::atomic<std::uint64_t> lost_{0};
   Eigen::Vector2d last_pose_mm_ = Eigen::Vector2d::Zero();
   std::vector<std::uint8_t> jpeg_;

@@ -66,6 +66,10 @@ class SimCamera {
   Result<SceneTruth> truth(const Eigen::Vector2d& effector_mm) const { return scene_truth(spec_, effector_mm); }
   const SceneSpec& spec() const { return spec_; }
   const SimCameraOptions& options() const { return options_; }
+  /// The camera bumped: turned (pan and tilt about its centre) so that the board point at the
+  /// image centre moves by shift_px; the static layer is repainted (start-up cost, about a
+  /// quarter second, allocates), the frames after it show the new view and truth() follows.
+  Result<void> bump(const Eigen::Vector2d& shift_px);
   /// Frames rendered so far.
   std::uint64_t frames() const { return frames_; }
 

@@ -56,12 +56,14 @@ struct SimCameraConfig {
 /// (a winding diameter changing by a percentage: the cable wound onto another layer), anchor (a
 /// pulley moving by (x, y) mm).
 struct SimFault {
-  enum class Kind { creep, slip, drum, anchor };
+  /// camera: the simulated camera turns (pan and tilt) so the image moves by amount px; the
+  /// robot's geometry stays (only the renderer changes).
+  enum class Kind { creep, slip, drum, anchor, camera };
   Kind kind = Kind::slip;
-  int index = 0;                 ///< the cable (creep, slip, drum) or the anchor (0-3)
+  int index = 0;                 ///< the cable (creep, slip, drum) or the anchor (0-3); camera: unused
   double at_s = 0;               ///< when it starts, seconds after the simulator started
   double duration_s = 0;         ///< creep: reaches its amount this long after at_s
-  Eigen::Vector2d amount{0, 0};  ///< mm (creep, slip: x), % (drum: x), mm (anchor: x, y)
+  Eigen::Vector2d amount{0, 0};  ///< mm (creep, slip: x), % (drum: x), mm (anchor: x, y), px (camera: x, y)
 };
 
 struct SimConfig {
