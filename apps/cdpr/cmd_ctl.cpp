@@ -245,7 +245,8 @@ void run_command(const CtlArgs& a, Context& ctx) {
               {"succeeded", r->succeeded},
               {"reason", r->reason},
               {"error_mm", r->error_mm},
-              {"elapsed_s", r->elapsed_s}});
+              {"elapsed_s", r->elapsed_s},
+              {"instance_id", r->instance_id}});
   ctx.exit_code = io::exit_status(r->outcome);
   if (recording) {
     if (auto w = io::write_record_csv(a.record, rows); !w) {
@@ -276,7 +277,8 @@ void add_ctl_command(CLI::App& app, Context& ctx) {
       "  COMMAND: home | goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE |\n"
       "           path FILE.csv | stop | estop | clear | calibrate [POSES] | verify [POSES [SEED]] | status\n"
       "  (goto, line, circle, square and path take an optional last SPEED, mm/s, at most motion.max_speed_mm_s)\n"
-      "  Prints one JSON line {id, command, accepted, done, succeeded, reason, error_mm, elapsed_s}\n"
+      "  Prints one JSON line {id, command, accepted, done, succeeded, reason, error_mm, elapsed_s,\n"
+      "  instance_id: the answering daemon's, random per start}\n"
       "  (status: the latest CDPR_STATE and CDPR_HEALTH). Exit 0 accepted (--wait: succeeded),\n"
       "  1 refused, failed or interrupted (Ctrl-C while waiting sends stop), 2 bad arguments (nothing sent),\n"
       "  3 no acknowledgement / completion in time, or the daemon stopped publishing or restarted (2 s).");

@@ -340,6 +340,7 @@ struct CommandClient::Shared {
     reply.succeeded = last_ack.succeeded != 0;
     reply.reason = last_ack.reason;
     reply.error_mm.assign(last_ack.error_mm.begin(), last_ack.error_mm.end());
+    reply.instance_id = last_ack.instance_id;
   }
 
   void on_ack(std::span<const std::uint8_t> d) {

@@ -40,6 +40,8 @@ std::string url_of(int port) { return "udpm://239.255.76.67:" + std::to_string(p
 // Points the fake daemon "measures" on `circle 470 450 50`: 0.2 mm outside the circle.
 constexpr int kCirclePoints = 12;
 
+constexpr std::int64_t kInstanceId = 0x5eed1234;  // the fake daemon's
+
 class FakeDaemon {
  public:
   explicit FakeDaemon(std::string url) : url_(std::move(url)) {
@@ -163,6 +165,7 @@ class FakeDaemon {
     a.reason = reason;
     a.error_count = static_cast<std::int32_t>(err.size());
     a.error_mm = std::move(err);
+    a.instance_id = kInstanceId;
     publish("CDPR_COMMAND_ACK", a);
   }
 
@@ -224,6 +227,7 @@ TEST_F(CtlCli, AcceptedAndDonePrintsTheFinalAck) {
   EXPECT_EQ(j["reason"], "");
   EXPECT_EQ(j["error_mm"], nlohmann::json::array({2.5, 0.3, 0.05}));
   EXPECT_GE(j["elapsed_s"].get<double>(), 0.0);
+  EXPECT_EQ(j["instance_id"].get<std::int64_t>(), kInstanceId);  // which daemon answered
   const auto got = daemon_->received();
   ASSERT_EQ(got.size(), 1u);
   EXPECT_EQ(got[0].id, j["id"].get<std::int64_t>());

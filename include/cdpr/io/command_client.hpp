@@ -83,6 +83,9 @@ struct CommandReply {
   bool succeeded = false;
   std::string reason;             ///< refusal / failure reason, or what timed out
   std::vector<double> error_mm;   ///< from the done ack
+  /// The daemon that acknowledged (its instance id, random per start; 0: no acknowledgement),
+  /// so a user can tell which daemon on the LCM URL answered.
+  std::int64_t instance_id = 0;
   double elapsed_s = 0;           ///< first transmission -> last ack (or the timeout)
   int transmissions = 0;          ///< how often the command went out (retransmissions + 1)
 };
