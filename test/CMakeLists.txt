@@ -46,6 +46,9 @@ foreach(dir ${test_dirs})
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${layer})
 endforeach()
 
+# After every discovered test: the long closed-loop runs' schedule (see the file).
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/ctest_schedule.cmake)
+
 # The emulated UVC webcam (test/support/fake_uvc): its system-call wrappers are linked whole
 # into the camera tests (test/uvc), so the V4L2 code in cdpr_io calls them instead of libc's.
 file(GLOB fake_uvc_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/fake_uvc/*.cpp)
