@@ -2,6 +2,14 @@ find_package(GTest REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 include(GoogleTest)
 
+# The program runner every test binary shares (test/run_program.hpp), compiled once.
+add_library(cdpr_test_common STATIC ${CMAKE_CURRENT_SOURCE_DIR}/common_run_program.cpp)
+target_link_libraries(cdpr_test_common PUBLIC GTest::gtest)
+target_include_directories(cdpr_test_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(cdpr_test_common PRIVATE ${CDPR_WARNINGS})
+target_compile_definitions(cdpr_test_common PRIVATE
+  CDPR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CDPR_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
 # One test binary per layer folder (test/<layer>/*_test.cpp), linked to that layer's library
 # when it exists, else to every layer (integration tests live in test/integration).
 file(GLOB test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
@@ -14,9 +22,9 @@ foreach(dir ${test_dirs})
   if(NOT srcs)
     continue()
   endif()
-  # Shared test helpers: <layer>/*_support.cpp and the program runner (test/run_program.hpp).
+  # Shared test helpers: <layer>/*_support.cpp (the program runner: cdpr_test_common).
   file(GLOB support CONFIGURE_DEPENDS ${dir}/*_support.cpp)
-  list(APPEND srcs ${support} ${CMAKE_CURRENT_SOURCE_DIR}/common_run_program.cpp)
+  list(APPEND srcs ${support})
   set(exe cdpr_${layer}_tests)
   add_executable(${exe} ${srcs})
   # The layer's own library and every layer its tests include (the simulator, the frame
@@ -28,7 +36,7 @@ foreach(dir ${test_dirs})
   cdpr_link_included_layers(${exe} ${srcs} ${headers})
   # Tests make and check images with OpenCV itself (cv::projectPoints, JPEG coding) and speak
   # the daemon's LCM messages.
-  target_link_libraries(${exe} PRIVATE GTest::gmock GTest::gtest_main ${OpenCV_LIBS})
+  target_link_libraries(${exe} PRIVATE cdpr_test_common GTest::gmock GTest::gtest_main ${OpenCV_LIBS})
   target_include_directories(${exe} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   if(TARGET cdpr_lcm_types)
     target_link_libraries(${exe} PRIVATE cdpr_lcm_types)
@@ -63,17 +71,16 @@ if(TARGET cdpr_uvc_tests)
   # members left out (GCC bug 96868), which the language zero-initialises.
   target_compile_options(cdpr_uvc_tests PRIVATE -Wno-missing-field-initializers)
   # `cdpr camera` runs in-process against the emulated camera: the command's own source.
-  target_sources(cdpr_uvc_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr/cmd_camera.cpp
-                                        ${PROJECT_SOURCE_DIR}/apps/cdpr/command.cpp)
+  # (compiled once for both: apps/CMakeLists.txt)
+  target_link_libraries(cdpr_uvc_tests PRIVATE cdpr_camera_command)
   target_include_directories(cdpr_uvc_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr)
-  target_link_libraries(cdpr_uvc_tests PRIVATE cdpr_config cdpr_io CLI11::CLI11 nlohmann_json::nlohmann_json)
 endif()
 
 # config_docs_test reads config/default.yaml itself (the program under test reads it strictly);
 # view_model_test tests `cdpr view`'s model in-process, from its own source.
 if(TARGET cdpr_apps_tests)
   target_link_libraries(cdpr_apps_tests PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
-  target_sources(cdpr_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr/view_model.cpp)
+  target_link_libraries(cdpr_apps_tests PRIVATE cdpr_view_model)  # compiled once for both
   target_include_directories(cdpr_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr)
 endif()
 

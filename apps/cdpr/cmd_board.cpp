@@ -24,8 +24,8 @@ namespace cdpr::cli {
 
 namespace {
 
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_board_signal(int) { g_interrupted.store(true); }
+std::atomic<bool> g_board_interrupted{false};
+extern "C" void on_board_signal(int) { g_board_interrupted.store(true); }
 
 struct BoardArgs {
   std::string config = "config/default.yaml";
@@ -100,11 +100,11 @@ void stream(Session& s, control::Path path, const BoardArgs& a, Context& ctx) {
   auto traj = control::Trajectory::plan(s.model, s.cfg.motion, control::with_approach(here.pose_mm, path));
   if (!traj) throw UsageError("refused before moving: " + traj.error().message);
 
-  g_interrupted = false;
+  g_board_interrupted = false;
   auto old_int = std::signal(SIGINT, on_board_signal);
   auto old_term = std::signal(SIGTERM, on_board_signal);
   control::MotionLoop loop(*s.link, s.cfg.control);
-  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj->segments(), a.timeout_s, &g_interrupted);
+  const runtime::MotionRunReport rep = runtime::run_motion(loop, traj->segments(), a.timeout_s, &g_board_interrupted);
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
 
