@@ -92,8 +92,10 @@ void ControlStage::report_finished(const control::ControllerStatus& st) {
     a.done = true;
     a.succeeded = st.finished_ok;
     a.reason = st.finished_reason;
-    // Homing's and a checked goto's camera-measured error after each measurement at rest.
-    if (active_kind_ == control::CommandKind::home || active_kind_ == control::CommandKind::go_to) {
+    // Homing's and a checked goto's camera-measured error after each measurement at rest, a
+    // verification's at each pose.
+    if (active_kind_ == control::CommandKind::home || active_kind_ == control::CommandKind::go_to ||
+        active_kind_ == control::CommandKind::verify) {
       for (int i = 0; i < st.homing.iterations; ++i) a.error_mm.push_back(st.homing.error_mm[static_cast<std::size_t>(i)]);
     }
     (void)p_.acks.try_push(std::move(a));

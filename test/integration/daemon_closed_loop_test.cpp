@@ -80,6 +80,17 @@ TEST(DaemonClosedLoop, CalibrationMakesHomingAndPathsAccurate) {
   ASSERT_EQ(cal.exit_code, 0) << cal.err << cal.ack.dump() << daemon.log();
   EXPECT_TRUE(std::filesystem::exists(dir + "/calibration.yaml"));
 
+  // The calibration checked where it never measured: the model alone, the camera at rest.
+  const CtlResult check = ctl(url, "--wait verify 6 3");
+  ASSERT_EQ(check.exit_code, 0) << check.err << check.ack.dump();
+  const auto check_errors = check.ack.value("error_mm", std::vector<double>{});
+  ASSERT_EQ(check_errors.size(), 6u) << check.ack.dump();
+  for (double e : check_errors) {
+    EXPECT_GE(e, 0.0) << "a pose where the camera did not see the effector";
+    EXPECT_LE(e, 0.5);
+  }
+  std::printf("[ measured ] verify 6 after calibration: %s\n", check.ack.value("reason", std::string()).c_str());
+
   // After calibration: homing from an offset pose, then the shapes.
   ASSERT_EQ(ctl(url, "--wait goto 495 430").exit_code, 0);
   const CtlResult home1 = ctl(url, "--wait home");
