@@ -36,6 +36,16 @@ constexpr double kLumaKeptOff = 0.2, kLumaKeptFull = 0.5;
 // too; a clean side's is 0.01-0.03 px) is no better than luma's few profiles: luma's weight
 // comes back with (sigma / this)^2.
 constexpr double kLooseChromaPx = 0.1;
+// The 8 : 1 is the ratio of the two lines' error floors on coarse chroma (JPEG's correlated
+// errors, which their spreads miss), not of their noise: where a side's noise is well above that
+// floor (3-5 DN of sensor noise on a blurred edge, where luma's step is the weaker one), each
+// line's error is its noise plus its floor, and luma's weight is the ratio of those two
+// variances, at most 8 : 1. Luma's floor kLumaFloorPx, chroma's sqrt(8) times it (random scenes:
+// corner RMS at q85 0.152 -> 0.148 px on the seeds measured, 0.154 -> 0.145 px on others; 0.03
+// to 0.06 px do about as well, 0.09 px keeps half of that). On data/frames' noisy category
+// (q70, whose coarse chroma has a higher floor) the 8 : 1 was better: a floor of 0.15 px keeps it
+// there, this one costs it 0.084 -> 0.089 px.
+constexpr double kLumaFloorPx = 0.06;
 // The 8 : 1 rule is for coarse chroma. Full-resolution chroma (an uncompressed BGR image) has no
 // correlated errors beyond its spread, and excess red steps 3x more than luma on a dark pulley,
 // so there the lines are weighted by their inverse variances (capped at 8 : 1): on noisy renders
@@ -952,7 +962,9 @@ double luma_weight(const SquareFit& first, const SquareFit& second, std::size_t 
   const double kept = luma_kept / std::max(0.05, chroma_kept), loose = sa / kLooseChromaPx;
   const double kept_w = std::max(std::clamp((kept - kLumaKeptOff) / (kLumaKeptFull - kLumaKeptOff), 0.0, 1.0),
                                  std::min(1.0, loose * loose));
-  const double luma_w = (1 - full_res) * kLumaWeight * kept_w + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
+  const double floor2 = kLumaFloorPx * kLumaFloorPx;
+  const double coarse_w = std::min(kLumaWeight, (sa * sa + kLumaWeight * floor2) / (sb * sb + floor2));
+  const double luma_w = (1 - full_res) * coarse_w * kept_w + full_res * std::min(kLumaWeight, iv) / (1 + u * u);
   return luma_w;
 }
 

@@ -100,7 +100,8 @@ bool paper_inside_sides(const Signal& sig, const SquareFit& fit);
 /// Refines again on a second signal from `first`'s corners (e.g. full-resolution luma after
 /// chroma) and merges the two line sets side by side: where luma steps clearly, weighted 8 : 1
 /// for coarse chroma (`chroma_subsampled`, or a BGR image whose chroma edges are visibly softer
-/// than luma's: a JPEG decode), by inverse variance for full-resolution chroma (see refine.cpp).
+/// than luma's: a JPEG decode), less where the lines' noise outweighs their error floors, by
+/// inverse variance for full-resolution chroma (see refine.cpp).
 /// `out` = first when the second signal has no usable edges.
 template <class Signal>
 void refine_merge(const Signal& sig, const SquareFit& first, double window_px, const CameraIntrinsics* cam,

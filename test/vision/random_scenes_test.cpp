@@ -15,8 +15,8 @@
 // seed, variant own/q85/raw, landmark, side, normal offset at the side's middle px (+ outward),
 // rotation px (end-to-end difference), profiles kept, edge RMS px), to find which sides, of which
 // scenes, make up the corner RMS; CDPR_RANDOM_SCENES_FRAMES=1 prints each frame's own-JPEG corner
-// RMS, effector error and |error| / sigma (to compare two builds frame by frame, or seen seeds
-// against unseen ones).
+// RMS, effector error and |error| / sigma, and its q85 corner RMS (to compare two builds frame by
+// frame, or seen seeds against unseen ones).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -175,10 +175,6 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       st.false_landmarks += own.false_landmarks;
       if (own.all_found && own.corner_rms_px > 0.3) std::printf("  inaccurate: %s: corner RMS %.2f px\n", what.c_str(), own.corner_rms_px);
       if (!own.all_found) std::printf("  missed: %s: %s\n", what.c_str(), r_own.ok ? "a landmark far from its truth" : r_own.error.c_str());
-      if (own.all_found && frame_lines) {
-        std::printf("  frame %s: corner RMS %.4f px, effector %.4f mm, %.2f sigma\n", what.c_str(), own.corner_rms_px,
-                    own.effector_err_mm, own.effector_z);
-      }
       if (own.all_found) {
         ++st.found;
         st.corner_own.push_back(own.corner_rms_px);
@@ -196,6 +192,10 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
       write_sides(sides, r85, frame->truth, csv_key, "q85");
       const FrameScore s85 = score(r85, frame->truth, scene.effector_mm);
       if (s85.all_found) st.corner_q85.push_back(s85.corner_rms_px);
+      if (own.all_found && frame_lines) {
+        std::printf("  frame %s: corner RMS %.4f px, effector %.4f mm, %.2f sigma, q85 corner RMS %.4f px\n", what.c_str(),
+                    own.corner_rms_px, own.effector_err_mm, own.effector_z, s85.all_found ? s85.corner_rms_px : -1.0);
+      }
       // Uncompressed, every 2nd frame (the BGR path).
       if (i % 2 == 0) {
         const sim::Image& im = frame->image;
@@ -248,10 +248,10 @@ TEST(RandomScenes, PerConditionAccuracyAgainstTruth) {
     EXPECT_EQ(pooled.false_landmarks, 0);                              // a target that holds
     EXPECT_GE(pooled.found, static_cast<int>(0.94 * pooled.frames));  // 289 of 304
     EXPECT_LE(rms(pooled.corner_raw), 0.078);                          // 0.068 px
-    EXPECT_LE(rms(pooled.corner_q85), 0.17);                           // 0.152 px
-    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.08);                     // 0.067 mm
-    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.31);                    // 0.305 mm
-    EXPECT_LE(quantile(pooled.z, 0.99), 3.0);                          // 2.75
+    EXPECT_LE(rms(pooled.corner_q85), 0.16);                           // 0.148 px
+    EXPECT_LE(quantile(pooled.err_mm, 0.5), 0.08);                     // 0.066 mm
+    EXPECT_LE(quantile(pooled.err_mm, 0.95), 0.31);                    // 0.299 mm
+    EXPECT_LE(quantile(pooled.z, 0.99), 3.0);                          // 2.74
   }
 }
 
