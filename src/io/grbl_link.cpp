@@ -318,6 +318,10 @@ void GrblLink::handle_status(std::string_view line) {
       for (int i = 0; i < kCables; ++i) snap_.reported_axis_mm[i] = status_.mpos_mm[axis_index_[i]];
       snap_.position_valid = true;
     }
+    if (rotary_index_ >= 0 && rotary_index_ < status_.axes) {
+      snap_.reported_rotary_deg = status_.mpos_mm[rotary_index_];
+      snap_.rotary_valid = true;
+    }
   }
   snap_.board_alarm = status_.state == GrblState::alarm;
   snap_.board_moving = status_.state == GrblState::run || status_.state == GrblState::jog ||
@@ -452,6 +456,42 @@ Result<void> GrblLink::queue_move(const std::array<double, kCables>& axis_mm, do
   if (n == 0) return fail("grbl link: move target or feed is not a finite positive number");
   if (auto r = push_line(std::string_view(line, n - 1), false); !r) return r;
   snap_.commanded_axis_mm = axis_mm;
+  update_snapshot();
+  return {};
+}
+
+Result<void> GrblLink::set_rotary_axis(char letter) {
+  const int axis = grbl_axis_index(letter);
+  if (axis < 0) return fail(std::string("rotary axis '") + letter + "' is no grbl axis (" + std::string(kGrblAxisLetters) + ")");
+  if (board_.axis_letters.find(letter) != std::string::npos) {
+    return fail(std::string("rotary axis ") + letter + " drives a cable (board.axis_letters " + board_.axis_letters + ")");
+  }
+  if (info_.axes > 0 && axis >= info_.axes) {
+    return fail(board_.port + ": board reports " + std::to_string(info_.axes) + " axes; the rotary axis " + letter +
+                " needs " + std::to_string(axis + 1));
+  }
+  rotary_index_ = axis;
+  rotary_letter_ = letter;
+  return {};
+}
+
+Result<void> GrblLink::queue_rotary_move(double angle_deg, double feed_deg_min) {
+  if (rotary_index_ < 0) return fail("grbl link: no rotary axis configured");
+  if (snap_.fault != LinkFault::none) return fail("grbl link fault: " + snap_.fault_reason);
+  if (!port_.is_open()) return fail("grbl link: port is closed");
+  if (stop_phase_ != StopPhase::none) return fail("grbl link: stopping");
+  if (queue_space() == 0) return fail("grbl link: host queue is full");
+  if (!std::isfinite(angle_deg) || !std::isfinite(feed_deg_min) || feed_deg_min <= 0) {
+    return fail("grbl link: rotary target or feed is not a finite positive number");
+  }
+  if (need_preamble_) {
+    if (auto r = push_line("G21G90", false); !r) return r;
+    need_preamble_ = false;
+  }
+  char line[kGrblMaxLineBytes];
+  const int n = std::snprintf(line, sizeof line, "G90G1%c%.4fF%.3f", rotary_letter_, angle_deg, feed_deg_min);
+  if (n <= 0 || static_cast<std::size_t>(n) >= sizeof line) return fail("grbl link: rotary move line too long");
+  if (auto r = push_line(std::string_view(line, static_cast<std::size_t>(n)), false); !r) return r;
   update_snapshot();
   return {};
 }

@@ -23,7 +23,9 @@ bool LinkProxy::push(LinkRequest::Kind kind, const std::array<double, kCables>& 
   r.feed_mm_min = feed_mm_min;
   if (!channel_.requests().try_push(r)) return false;
   pushed_ = r.sequence;
-  if (kind == LinkRequest::Kind::move || kind == LinkRequest::Kind::wait_idle) ++moves_pushed_;
+  if (kind == LinkRequest::Kind::move || kind == LinkRequest::Kind::wait_idle || kind == LinkRequest::Kind::rotary) {
+    ++moves_pushed_;
+  }
   if (kind == LinkRequest::Kind::stop) last_stop_seq_ = r.sequence;
   if (kind == LinkRequest::Kind::emergency_stop) last_estop_seq_ = r.sequence;
   refresh_view();
@@ -62,6 +64,14 @@ Result<void> LinkProxy::queue_move(const std::array<double, kCables>& axis_mm, d
 Result<void> LinkProxy::queue_wait_idle() {
   if (view_.fault != LinkFault::none) return fail("link fault: " + view_.fault_reason);
   if (queue_space() == 0 || !push(LinkRequest::Kind::wait_idle)) return fail("link: queue full");
+  return {};
+}
+
+Result<void> LinkProxy::queue_rotary_move(double angle_deg, double feed_deg_min) {
+  if (view_.fault != LinkFault::none) return fail("link fault: " + view_.fault_reason);
+  if (view_.stop_in_progress) return fail("link: stop in progress");
+  const std::array<double, kCables> target{angle_deg, 0, 0, 0};
+  if (queue_space() == 0 || !push(LinkRequest::Kind::rotary, target, feed_deg_min)) return fail("link: queue full");
   return {};
 }
 
@@ -109,6 +119,11 @@ int LinkService::service_once() {
         ++moves_executed_;
         // A refused move latches a fault in the link (or it is stopping): the report shows it.
         (void)link_.queue_move(r.axis_mm, r.feed_mm_min);
+        break;
+      case LinkRequest::Kind::rotary:
+        ++moves_executed_;
+        // A refused rotary move (no rotary axis, fault): the scan sees the board not turn.
+        (void)link_.queue_rotary_move(r.axis_mm[0], r.feed_mm_min);
         break;
       case LinkRequest::Kind::wait_idle:
         ++moves_executed_;

@@ -78,6 +78,10 @@ struct LinkSnapshot {
   /// position is not the robot's and the robot needs homing.
   std::uint32_t reopens = 0;
   bool board_was_reset = false;
+  /// The rotary axis (a scan's turntable, set_rotary_axis()): last reported angle, deg; valid
+  /// once a status report carried it.
+  bool rotary_valid = false;
+  double reported_rotary_deg = 0;
   std::size_t lines_pending = 0;    ///< queued on the host, not yet sent
   std::size_t lines_in_flight = 0;  ///< sent, not yet acknowledged
   LinkStats stats;
@@ -91,6 +95,14 @@ class MotionLink {
   virtual void poll() = 0;
   /// Queues an absolute move of the four axes (G90 G1). Fails when faulted, stopping or full.
   virtual Result<void> queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) = 0;
+  /// Queues an absolute move of the rotary axis alone (the object's turntable of a profile scan:
+  /// scan.rotary_axis), deg, at `feed_deg_min`. Fails when the link has no rotary axis (the
+  /// default), is faulted, stopping or full.
+  virtual Result<void> queue_rotary_move(double angle_deg, double feed_deg_min) {
+    (void)angle_deg;
+    (void)feed_deg_min;
+    return fail("this motion link has no rotary axis");
+  }
   /// Queues a marker acknowledged only once all motion before it has ended (grbl: G4 P0).
   virtual Result<void> queue_wait_idle() = 0;
   /// How many more lines queue_move() takes now.

@@ -96,6 +96,12 @@ class GrblLink final : public control::MotionLink {
   void poll() override;
   Result<void> queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) override;
   Result<void> queue_wait_idle() override;
+  /// `G90 G1 <letter><angle> F<feed>` on the axis set_rotary_axis() named.
+  Result<void> queue_rotary_move(double angle_deg, double feed_deg_min) override;
+  /// Names the board axis that turns a scanned object (scan.rotary_axis, e.g. 'B'); its position
+  /// is reported in the snapshot from then on. Fails for a letter grbl does not know or one a
+  /// cable uses. Call before streaming.
+  Result<void> set_rotary_axis(char letter);
   /// Queues a raw G-code line (without '\n'), counted and matched like any other.
   Result<void> queue_line(std::string_view line);
   std::size_t queue_space() const override;
@@ -146,6 +152,8 @@ class GrblLink final : public control::MotionLink {
   GrblLineRing pending_;
   GrblLineRing in_flight_;
   std::array<int, kCables> axis_index_{0, 1, 2, 3};  ///< index of each cable axis in a status report
+  int rotary_index_ = -1;   ///< the rotary axis in a status report (-1: none)
+  char rotary_letter_ = 0;
   std::size_t max_pending_ = 16;
   std::size_t max_in_flight_lines_ = 0;
   std::uint64_t next_seq_ = 1;

@@ -22,11 +22,11 @@
 namespace cdpr::runtime {
 
 struct LinkRequest {
-  enum class Kind : std::uint8_t { move, wait_idle, feed_hold, resume, stop, emergency_stop, clear_fault };
+  enum class Kind : std::uint8_t { move, wait_idle, rotary, feed_hold, resume, stop, emergency_stop, clear_fault };
   Kind kind = Kind::move;
   std::uint64_t sequence = 0;  ///< 1, 2, ... in the order the proxy made them
-  std::array<double, kCables> axis_mm{};
-  double feed_mm_min = 0;
+  std::array<double, kCables> axis_mm{};  ///< rotary: the angle, deg, in [0]
+  double feed_mm_min = 0;                 ///< rotary: deg/min
 };
 
 /// What the link thread publishes after each service round.
@@ -35,7 +35,7 @@ struct LinkReport {
   std::size_t queue_space = 0;       ///< the real link's queue_space()
   bool drained = false;              ///< the real link's drained()
   std::uint64_t executed = 0;        ///< sequence of the last request executed
-  std::uint64_t moves_executed = 0;  ///< move and wait_idle requests executed
+  std::uint64_t moves_executed = 0;  ///< move, rotary and wait_idle requests executed
   std::uint64_t clear_sequence = 0;  ///< sequence of the last clear_fault executed ...
   bool clear_ok = false;             ///< ... and its outcome
   std::string clear_error;
@@ -61,6 +61,7 @@ class LinkProxy final : public control::MotionLink {
   void poll() override;
   Result<void> queue_move(const std::array<double, kCables>& axis_mm, double feed_mm_min) override;
   Result<void> queue_wait_idle() override;
+  Result<void> queue_rotary_move(double angle_deg, double feed_deg_min) override;
   std::size_t queue_space() const override;
   bool drained() const override;
   void feed_hold() override;
