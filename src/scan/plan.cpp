@@ -25,6 +25,8 @@ bool number(const std::string& s, double& v) {
   }
 }
 
+constexpr const char* kShiftHeader = "image,offset_mm,angle_deg,shift_x_mm,shift_y_mm";
+
 }  // namespace
 
 Result<std::vector<PlanEntry>> parse_plan_csv(const std::string& text) {
@@ -33,12 +35,15 @@ Result<std::vector<PlanEntry>> parse_plan_csv(const std::string& text) {
   std::vector<PlanEntry> out;
   int n = 0;
   bool header = false;
+  std::size_t columns = 3;
   while (std::getline(in, line)) {
     ++n;
     line = trim(line);
     if (line.empty() || line[0] == '#') continue;
     if (!header) {
-      if (line != "image,offset_mm,angle_deg") {
+      if (line == std::string(kShiftHeader)) {
+        columns = 5;
+      } else if (line != "image,offset_mm,angle_deg") {
         return fail("plan line " + std::to_string(n) + ": expected the header image,offset_mm,angle_deg");
       }
       header = true;
@@ -48,8 +53,10 @@ Result<std::vector<PlanEntry>> parse_plan_csv(const std::string& text) {
     std::stringstream ss(line);
     for (std::string cell; std::getline(ss, cell, ',');) f.push_back(trim(cell));
     PlanEntry e;
-    if (f.size() != 3 || f[0].empty() || !number(f[1], e.offset_mm) || !number(f[2], e.angle_deg)) {
-      return fail("plan line " + std::to_string(n) + ": expected image,offset_mm,angle_deg with finite numbers");
+    if (f.size() != columns || f[0].empty() || !number(f[1], e.offset_mm) || !number(f[2], e.angle_deg) ||
+        (columns == 5 && (!number(f[3], e.shift_x_mm) || !number(f[4], e.shift_y_mm)))) {
+      return fail("plan line " + std::to_string(n) + ": expected " + (columns == 5 ? std::string(kShiftHeader) : "image,offset_mm,angle_deg") +
+                  " with finite numbers");
     }
     e.image = f[0];
     out.push_back(std::move(e));
@@ -60,10 +67,16 @@ Result<std::vector<PlanEntry>> parse_plan_csv(const std::string& text) {
 }
 
 std::string format_plan_csv(const std::vector<PlanEntry>& plan) {
-  std::string s = "image,offset_mm,angle_deg\n";
-  char buf[64];
+  bool shifted = false;
+  for (const auto& e : plan) shifted = shifted || e.shift_x_mm != 0 || e.shift_y_mm != 0;
+  std::string s = shifted ? std::string(kShiftHeader) + "\n" : "image,offset_mm,angle_deg\n";
+  char buf[96];
   for (const auto& e : plan) {
-    std::snprintf(buf, sizeof buf, ",%.6g,%.6g\n", e.offset_mm, e.angle_deg);
+    if (shifted) {
+      std::snprintf(buf, sizeof buf, ",%.6g,%.6g,%.5f,%.5f\n", e.offset_mm, e.angle_deg, e.shift_x_mm, e.shift_y_mm);
+    } else {
+      std::snprintf(buf, sizeof buf, ",%.6g,%.6g\n", e.offset_mm, e.angle_deg);
+    }
     s += e.image + buf;
   }
   return s;

@@ -62,7 +62,9 @@ Result<Reconstruction> reconstruct_scan(const std::vector<ScanImage>& images, co
     ViewPoints v;
     v.view = static_cast<int>(s.views.size());
     v.angle_deg = e.angle_deg;
-    v.points_mm = to_object_frame(segs[i]->points_mm, axis.centre_for(e.angle_deg), e.angle_deg);
+    // The head displaced from where the axis was calibrated moves the axis in the plane with it.
+    const Eigen::Vector2d centre = axis.centre_for(e.angle_deg) + Eigen::Vector2d(e.shift_x_mm, e.shift_y_mm);
+    v.points_mm = to_object_frame(segs[i]->points_mm, centre, e.angle_deg);
     v.confidence = segs[i]->confidence;
     s.views.push_back(std::move(v));
   }
