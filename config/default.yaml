@@ -153,6 +153,22 @@ control:
   # which is how long a visual correction takes to reach the motors. Default 0.25.
   stream_lead_s: 0.25
 
+scan:
+  # The profile scan on the robot (cdpr ctl scan PLAN.csv --out DIR): the head (line laser and
+  # camera) rides on the effector, the object turns on a rotary axis of the same board.
+  rotary_axis: B                 # grbl axis letter turning the object, deg: B, C, U, V or W (X Y Z A are the cables)
+  capture: sim                   # head camera: sim (rendered, needs board.port: sim) | /dev/videoN | a folder of images
+  rotary_feed_deg_min: 7200      # rotary moves' feed, deg/min, [1, 1000000]
+  settle_s: 0.3                  # wait after the rotary axis stopped, before the grab, s, [0, 60]
+  offset_frames: 5               # effector measurements averaged per section for its offset, [1, 1000]
+  speed_mm_s: 20                 # gotos between sections, mm/s, [0.1, 10000]
+  axis_point_mm: [420, 450]      # robot frame: the object's axis at section offset 0, mm
+  axis_direction: [1, 0]         # robot frame: direction of increasing section offset
+  head_offset_mm: [50, 0]        # the head's laser plane on the axis line, relative to the effector point, mm
+  lateral_in_plane: [1, 0]       # laser-plane direction the head moves when the effector moves left of the axis
+  sim_solid: connector           # capture sim: cylinder | connector
+  sim_axis_mm: [0.4, -0.3]       # capture sim: the axis in the laser plane with the head on the axis line, mm
+
 sim:
   # The simulator (cdpr sim controller, tests, sim mode).
   seed: 1                        # seed of the simulator's random choices (line noise), [0, 2^31)

@@ -51,6 +51,7 @@ Config parse_root(const YAML::Node& root, const std::string& name, const std::st
   if (auto servo = top.map("servo")) parse_servo_section(*servo, cfg.servo);
   if (auto lcm = top.map("lcm")) parse_lcm_section(*lcm, cfg.lcm);
   if (auto capture = top.map("capture")) parse_capture_section(*capture, cfg.capture, dir);
+  if (auto scan = top.map("scan")) parse_scan_section(*scan, cfg.scan, dir);
   std::string calib;
   top.read("calibration_file", calib);
   top.finish();

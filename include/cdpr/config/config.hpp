@@ -17,6 +17,7 @@
 #include "cdpr/io/capture_options.hpp"
 #include "cdpr/io/lcm_options.hpp"
 #include "cdpr/robot/robot_options.hpp"
+#include "cdpr/scan/scan_options.hpp"
 #include "cdpr/sim/sim_options.hpp"
 #include "cdpr/vision/vision_options.hpp"
 
@@ -46,6 +47,7 @@ struct Config {
   ServoConfig servo;
   LcmConfig lcm;
   CaptureConfig capture;
+  ScanConfig scan;
 };
 
 /// Loads and validates a config file (and the calibration file it points to).
