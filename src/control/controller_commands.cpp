@@ -49,6 +49,7 @@ constexpr CommandSpec kCommands[] = {
     {"estop", CommandKind::estop, 0, 0, false, "estop"},
     {"clear", CommandKind::clear, 0, 0, false, "clear"},
     {"calibrate", CommandKind::calibrate, 0, 1, false, "calibrate [POSES]"},
+    {"scan", CommandKind::scan, 0, 1, true, "scan PLAN.csv --out DIR [SPEED]"},
 };
 
 // An unknown name as the refusal shows it: untrusted input of any size and any bytes, so at most
@@ -104,6 +105,9 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
     if (spec.needs_text && text.empty()) {
       return fail("malformed command: " + std::string(name) + " needs a file (usage: " + spec.usage + ")");
     }
+    if (spec.kind == CommandKind::scan) {
+      if (auto parts = split_scan_command_text(text); !parts) return fail("malformed command: " + parts.error().message);
+    }
     if (spec.kind == CommandKind::calibrate && n == 1 && (args[0] < 4 || args[0] != std::floor(args[0]))) {
       return fail("malformed command: calibrate POSES must be a whole number of at least 4");
     }
@@ -119,7 +123,19 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
   }
   const std::string shown = echoed_name(name);
   return fail("malformed command: unknown command '" + shown +
-              "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate)");
+              "' (home, goto, line, circle, square, path, stop, estop, clear, calibrate, scan)");
+}
+
+std::string scan_command_text(std::string_view plan_path, std::string_view out_dir) {
+  return std::string(plan_path) + "\n" + std::string(out_dir);
+}
+
+Result<std::pair<std::string, std::string>> split_scan_command_text(std::string_view text) {
+  const auto nl = text.find('\n');
+  if (nl == std::string_view::npos || nl == 0 || nl + 1 >= text.size() || text.find('\n', nl + 1) != std::string_view::npos) {
+    return fail("scan needs a plan file and an output folder (usage: scan PLAN.csv --out DIR [SPEED])");
+  }
+  return std::pair<std::string, std::string>(std::string(text.substr(0, nl)), std::string(text.substr(nl + 1)));
 }
 
 void load_path_points(ControllerCommand& cmd) {

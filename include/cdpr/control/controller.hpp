@@ -23,6 +23,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -45,18 +46,21 @@ namespace cdpr::control {
 enum class Mode { idle, calibrating, homing, moving, holding, fault };
 const char* to_string(Mode m);
 
-enum class CommandKind { home, go_to, line, circle, square, path, stop, estop, clear, calibrate };
+enum class CommandKind { home, go_to, line, circle, square, path, stop, estop, clear, calibrate, scan };
 const char* to_string(CommandKind k);
 
 struct ControllerCommand {
   std::int64_t id = 0;
   CommandKind kind = CommandKind::stop;
-  /// goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | path | calibrate [N];
-  /// every motion command but calibrate may end with a SPEED, mm/s (command_speed_mm_s()).
+  /// goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE | path | calibrate [N] |
+  /// scan; every motion command but calibrate may end with a SPEED, mm/s (command_speed_mm_s()).
   std::vector<double> args;
-  std::string text;          ///< path: the polyline CSV file
+  /// path: the polyline CSV file; scan: the plan CSV file and the output folder, a line each
+  /// (scan_command_text()).
+  std::string text;
   /// path: the polyline read from `text` by load_path_points() (off the control thread), or
-  /// why it could not be read.
+  /// why it could not be read. scan: per plan row its section offset (mm) and view angle (deg),
+  /// read by the daemon's lcm thread (runtime/scan_sequencer.hpp).
   std::vector<Eigen::Vector2d> points;
   std::string points_error;
 };
@@ -69,6 +73,12 @@ Result<ControllerCommand> parse_command(std::int64_t id, std::string_view name, 
 /// The speed a motion command asks for (its optional last number), mm/s; none: the configured
 /// motion.max_speed_mm_s. Larger than that is refused when submitted.
 std::optional<double> command_speed_mm_s(const ControllerCommand& cmd);
+
+/// A scan command's text: the plan file and the output folder, a line each.
+std::string scan_command_text(std::string_view plan_path, std::string_view out_dir);
+/// The plan file and the output folder of a scan command's text; an Error when it is not two
+/// non-empty lines.
+Result<std::pair<std::string, std::string>> split_scan_command_text(std::string_view text);
 
 /// A path command's file into cmd.points (or cmd.points_error); other commands are left alone.
 /// File I/O: the caller's thread (the daemon's telemetry thread), never the control thread.
