@@ -53,18 +53,38 @@ CalibrationSample calibration_sample(const control::Controller& ctl, std::string
 }  // namespace
 
 ControlStage::ControlStage(const Config& cfg, const RobotModel& model, control::MotionLink& link, Pipeline& pipeline,
-                           const std::string& state_dir, bool threaded_worker)
+                           const std::string& state_dir, bool threaded_worker, ScanCaptureFn scan_capture)
     : link_(link),
       p_(pipeline),
       ctl_(controller_options(cfg), model, link, under(state_dir, "calibration.yaml"), under(state_dir, "calibration_samples.csv")),
       worker_(threaded_worker),
+      scan_worker_(scan_capture ? std::make_unique<ScanWorker>(std::move(scan_capture), threaded_worker) : nullptr),
+      scan_(cfg.scan, scan_worker_.get()),
       state_every_(static_cast<std::uint64_t>(std::max(1.0, std::round(cfg.control.loop_rate_hz / kStateRate_hz)))) {
   const std::string source = cfg.calibration_file.empty() ? std::string("nominal") : "file:" + cfg.calibration_file;
   (void)p_.calibrations.try_push(calibration_sample(ctl_, source, true, ""));
 }
 
+bool ControlStage::scan_command(double now_s) {
+  using control::CommandKind;
+  if (cmd_.kind == CommandKind::scan) {
+    const control::CommandAck a = scan_.start(cmd_, ctl_, now_s);
+    (void)p_.acks.try_push(make_ack(cmd_, a.accepted, !a.accepted, false, a.reason));
+    return true;
+  }
+  if (!scan_.active()) return false;
+  if (cmd_.kind == CommandKind::stop) {
+    scan_.request_stop();
+    return false;  // the controller stops the scan's goto
+  }
+  if (cmd_.kind == CommandKind::estop || cmd_.kind == CommandKind::clear) return false;
+  (void)p_.acks.try_push(make_ack(cmd_, false, true, false, std::string(to_string(cmd_.kind)) + " refused: busy: scanning; send stop first"));
+  return true;
+}
+
 void ControlStage::take_commands(double now_s) {
   while (p_.commands.try_pop(cmd_)) {
+    if (scan_command(now_s)) continue;
     const control::CommandAck a = ctl_.submit(cmd_, now_s);
     using control::CommandKind;
     const bool immediate = cmd_.kind == CommandKind::stop || cmd_.kind == CommandKind::estop || cmd_.kind == CommandKind::clear;
@@ -82,7 +102,9 @@ void ControlStage::take_commands(double now_s) {
 }
 
 void ControlStage::report_finished(const control::ControllerStatus& st) {
-  if (st.finished_id != 0 && st.finished_id != reported_finished_) {
+  if (ScanSequencer::internal_id(st.finished_id)) {
+    reported_finished_ = st.finished_id;  // a scan's goto: the scan reports its own progress
+  } else if (st.finished_id != 0 && st.finished_id != reported_finished_) {
     reported_finished_ = st.finished_id;
     AckSample a;
     a.id = st.finished_id;
@@ -163,6 +185,7 @@ void ControlStage::step(std::int64_t now_ns) {
   const control::ControllerStatus& st = tick_controller(ctl_, worker_, input_);
   p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
   report_finished(st);
+  scan_.step(ctl_, link_, input_.latest, now_s, p_.acks);
   // At the state rate, and at once on the tick that first used a new frame: a client sees a
   // measurement's effect without waiting up to a state period for it.
   if (ticks_++ % state_every_ == 0 || new_frame) push_state(st, now_ns);

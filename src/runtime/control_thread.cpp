@@ -38,7 +38,7 @@ void Daemon::Impl::run_control() {
     proxy.poll();
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  ControlStage stage(cfg, *model, proxy, *pipe, options.state_dir);
+  ControlStage stage(cfg, *model, proxy, *pipe, options.state_dir, true, scan_capture);
   FixedRateLoop loop(cfg.control.loop_rate_hz);
   while (!stop_control.load(std::memory_order_relaxed)) {
     loop.wait_next();

@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -100,6 +101,46 @@ Daemon::Impl::Impl(const Config& c, const DaemonOptions& o) : cfg(c), options(o)
 
 Daemon::Impl::~Impl() = default;
 
+namespace {
+
+// The simulated board gets the scan's rotary axis (and the axes before it): a turntable of 100
+// steps/deg, 14400 deg/min, 1440 deg/s^2.
+void add_sim_rotary_axis(const ScanConfig& scan, sim::GrblSimOptions& so) {
+  const int axis = grbl_axis_index(scan.rotary_axis);
+  if (axis < 0 || axis >= sim::kSimMaxAxes) return;
+  so.axes = std::max(so.axes, axis + 1);
+  so.settings.emplace_back(100 + axis, 100.0);
+  so.settings.emplace_back(110 + axis, 14400.0);
+  so.settings.emplace_back(120 + axis, 1440.0);
+}
+
+// The rotary axis on the link and the head camera (scan.capture). A board without the rotary
+// axis, or capture sim with a real board, only disables `scan` (a robot need not scan); a
+// capture folder or device that cannot be opened is a start-up error.
+Result<void> open_scan(Daemon::Impl& d) {
+  const ScanConfig& scan = d.cfg.scan;
+  if (auto r = d.link->set_rotary_axis(scan.rotary_axis); !r) {
+    std::fprintf(stderr, "cdpr-servod: scan: %s: scan commands will fail\n", r.error().message.c_str());
+  }
+  if (scan.capture != "sim") {
+    auto c = open_scan_capture(scan.capture);
+    if (!c) return fail(c.error().message);
+    d.scan_capture = std::move(*c);
+    return {};
+  }
+  if (!d.sim_board || !d.sim_robot) {
+    std::fprintf(stderr, "cdpr-servod: scan: scan.capture sim needs the simulated board (board.port: sim): scan is off\n");
+    return {};
+  }
+  const auto axis = static_cast<std::size_t>(grbl_axis_index(scan.rotary_axis));
+  Daemon::Impl* impl = &d;
+  d.scan_capture = sim_scan_capture(
+      scan, [impl] { return sim_true_pose(*impl); }, [impl, axis] { return impl->sim_board->position_mm()[axis]; });
+  return {};
+}
+
+}  // namespace
+
 void name_this_thread(const char* name) { pthread_setname_np(pthread_self(), name); }
 
 void raise_priority(const char* thread, int priority) {
@@ -156,6 +197,7 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
     d->sim_start_ns = io::monotonic_now_ns();
     sim::GrblSimOptions so = sim::grbl_sim_options(cfg.sim.board, &*d->model, &cfg.board);
     so.seed = cfg.sim.seed;
+    add_sim_rotary_axis(cfg.scan, so);
     auto sim = sim::GrblSim::start(so);
     if (!sim) return fail("simulated board: " + sim.error().message);
     d->sim_board = std::move(*sim);
@@ -168,6 +210,8 @@ Result<std::unique_ptr<Daemon>> Daemon::create(const Config& cfg, const DaemonOp
   d->link_start_note = start_note(*d);
   std::fprintf(stderr, "cdpr-servod: %s\n", d->link_start_note.c_str());
   d->link_status.set("ok");
+
+  if (auto r = open_scan(*d); !r) return fail(r.error().message);
 
   auto source = open_source(*d);
   if (!source) return fail("camera: " + source.error().message);

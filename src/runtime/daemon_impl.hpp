@@ -20,6 +20,7 @@
 #include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
 #include "cdpr/runtime/pipeline.hpp"
+#include "cdpr/runtime/scan_worker.hpp"
 #include "cdpr/runtime/thread_stats.hpp"
 #include "cdpr/vision/detector.hpp"
 
@@ -84,6 +85,8 @@ struct Daemon::Impl {
   LinkChannel link_channel{};
   std::optional<vision::LandmarkDetector> detector;
   std::unique_ptr<ImageTap> image_tap;  ///< vision -> image thread; null when lcm.image_rate_hz is 0
+  /// The head camera of `scan` commands (scan.capture); empty: they are refused.
+  ScanCaptureFn scan_capture;
 
   // Off the frame path.
   SharedText camera_text{};  ///< the camera status as text (telemetry thread)

@@ -16,6 +16,7 @@
 
 #include "cdpr/io/lcm_channels.hpp"
 #include "cdpr/runtime/drift_stage.hpp"
+#include "cdpr/runtime/scan_worker.hpp"
 #include "daemon_impl.hpp"
 
 namespace cdpr::runtime {
@@ -225,7 +226,10 @@ class Telemetry {
     }
     RecentCommands::Entry& entry = recent_.add(msg->id);
     auto cmd = control::parse_command(msg->id, msg->name, msg->args, msg->text);
-    if (cmd) control::load_path_points(*cmd);  // the file is read here, not on the control thread
+    if (cmd) {
+      control::load_path_points(*cmd);  // the files are read here, not on the control thread
+      load_scan_plan(*cmd);
+    }
     AckSample refusal;
     refusal.id = msg->id;
     refusal.name = msg->name.substr(0, 64);  // untrusted: the ack echoes a bounded name

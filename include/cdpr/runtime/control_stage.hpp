@@ -8,20 +8,24 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "cdpr/config/config.hpp"
 #include "cdpr/control/controller.hpp"
 #include "cdpr/runtime/controller_worker.hpp"
 #include "cdpr/runtime/pipeline.hpp"
+#include "cdpr/runtime/scan_sequencer.hpp"
+#include "cdpr/runtime/scan_worker.hpp"
 
 namespace cdpr::runtime {
 
 class ControlStage {
  public:
   /// `state_dir`: where an applied calibration and its samples are written ("" = not written).
+  /// `scan_capture`: the head camera of `scan` commands (none: they are refused).
   ControlStage(const Config& cfg, const RobotModel& model, control::MotionLink& link, Pipeline& pipeline,
-               const std::string& state_dir, bool threaded_worker = true);
+               const std::string& state_dir, bool threaded_worker = true, ScanCaptureFn scan_capture = {});
 
   /// One control period at now_ns (CLOCK_MONOTONIC).
   void step(std::int64_t now_ns);
@@ -33,6 +37,9 @@ class ControlStage {
 
  private:
   void take_commands(double now_s);
+  /// A command while a scan runs: stop ends it (and goes to the controller too), estop and clear
+  /// go to the controller, motion is refused. Returns true when the command was handled here.
+  bool scan_command(double now_s);
   void report_finished(const control::ControllerStatus& st);
   void push_state(const control::ControllerStatus& st, std::int64_t t0_ns);
   /// The drift monitor's self-calibration, applied at the first rest with no command running;
@@ -43,6 +50,8 @@ class ControlStage {
   Pipeline& p_;
   control::Controller ctl_;
   ControllerWorker worker_;
+  std::unique_ptr<ScanWorker> scan_worker_;
+  ScanSequencer scan_;
   control::ControllerInput input_;
   control::ControllerCommand cmd_;
   std::uint64_t state_every_ = 1;
