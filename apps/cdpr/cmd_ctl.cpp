@@ -24,6 +24,7 @@
 #include "cdpr/control/path.hpp"
 #include "cdpr/io/command_client.hpp"
 #include "cdpr/io/lcm_bus.hpp"
+#include "cdpr/runtime/scan_worker.hpp"
 
 namespace cdpr::cli {
 
@@ -36,6 +37,7 @@ struct CtlArgs {
   bool wait = false;
   double wait_timeout_s = 600.0;
   std::string record;
+  std::string out;  ///< scan: the output folder
   std::vector<std::string> words;
 };
 
@@ -204,16 +206,30 @@ void run_command(const CtlArgs& a, Context& ctx) {
   io::CommandRequest req;
   req.name = name;
   std::size_t first_number = 1;
+  const auto absolute = [](const std::string& p) { return std::filesystem::absolute(p).lexically_normal().string(); };
   if (name == "path" && a.words.size() > 1) {
     // The daemon has its own working directory: send an absolute path.
-    req.text = std::filesystem::absolute(a.words[1]).lexically_normal().string();
+    req.text = absolute(a.words[1]);
     first_number = 2;
+  }
+  if (name == "scan") {
+    if (a.words.size() < 2 || a.out.empty()) throw UsageError("ctl scan: usage: scan PLAN.csv --out DIR [SPEED]");
+    req.text = control::scan_command_text(absolute(a.words[1]), absolute(a.out));
+    first_number = 2;
+  } else if (!a.out.empty()) {
+    throw UsageError("ctl " + name + ": --out is for scan only");
   }
   for (std::size_t i = first_number; i < a.words.size(); ++i) req.args.push_back(number(name, a.words[i]));
   if (auto c = control::parse_command(1, req.name, req.args, req.text); !c) throw UsageError(c.error().message);
   if (name == "path") {
     // Same host (ttl=0): a file the daemon could not read is better reported here, before sending.
     if (auto pts = control::read_polyline_csv(req.text); !pts) throw UsageError(pts.error().message);
+  }
+  if (name == "scan") {
+    // Likewise the plan and the output folder (the daemon checks them again).
+    auto c = control::parse_command(1, req.name, req.args, req.text);
+    runtime::load_scan_plan(*c);
+    if (!c->points_error.empty()) throw UsageError("ctl scan: " + c->points_error);
   }
   if (!(a.timeout_s > 0) || !std::isfinite(a.timeout_s)) throw UsageError("--timeout-s must be a positive number");
   if (!(a.wait_timeout_s > 0) || !std::isfinite(a.wait_timeout_s)) {
@@ -274,7 +290,9 @@ void add_ctl_command(CLI::App& app, Context& ctx) {
       "ctl",
       "Command the cdpr-servod daemon over LCM and wait for its acknowledgement.\n"
       "  COMMAND: home | goto X Y | line X1 Y1 X2 Y2 | circle CX CY R | square CX CY SIDE |\n"
-      "           path FILE.csv | stop | estop | clear | calibrate [POSES] | status\n"
+      "           path FILE.csv | stop | estop | clear | calibrate [POSES] | scan PLAN.csv --out DIR | status\n"
+      "  (scan: per section a goto of the scan head, per view the rotary axis turned and a frame of the\n"
+      "   head camera written into DIR with PLAN.csv of the camera-measured offsets, for cdpr scan reconstruct)\n"
       "  (goto, line, circle, square and path take an optional last SPEED, mm/s, at most motion.max_speed_mm_s)\n"
       "  Prints one JSON line {id, command, accepted, done, succeeded, reason, error_mm, elapsed_s}\n"
       "  (status: the latest CDPR_STATE and CDPR_HEALTH). Exit 0 accepted (--wait: succeeded),\n"
@@ -289,6 +307,7 @@ void add_ctl_command(CLI::App& app, Context& ctx) {
       ->capture_default_str();
   cmd->add_option("--record", a->record,
                   "write the camera's effector measurements while the command runs to this CSV (implies --wait)");
+  cmd->add_option("--out", a->out, "scan: the output folder (new or empty; complete or absent when the scan ends)");
   cmd->add_option("command", a->words, "COMMAND ARGS... (negative numbers are fine; or put -- before them)")
       ->required();
   cmd->callback([a, &ctx] {
