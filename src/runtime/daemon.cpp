@@ -2,6 +2,10 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cerrno>
 
 #include <algorithm>
 #include <chrono>
@@ -151,6 +155,13 @@ void raise_priority(const char* thread, int priority) {
     std::fprintf(stderr, "cdpr-servod: warning: SCHED_FIFO %d for the %s thread refused (%s); normal scheduling\n",
                  priority, thread, std::strerror(e));
   }
+}
+
+void lower_this_threads_priority() {
+  const auto tid = static_cast<id_t>(gettid());
+  errno = 0;
+  const int nice = getpriority(PRIO_PROCESS, tid);
+  if (errno == 0) (void)setpriority(PRIO_PROCESS, tid, std::min(nice + 10, 19));
 }
 
 void Daemon::Impl::join_all() {

@@ -57,6 +57,9 @@ class SharedText {
 void name_this_thread(const char* name);
 /// SCHED_FIFO `priority` for the calling thread (0: leave it); refused: a warning on stderr.
 void raise_priority(const char* thread, int priority);
+/// nice +10 for the calling thread (the image and scan workers: never before the frame path,
+/// the link or the simulated board).
+void lower_this_threads_priority();
 
 struct Daemon::Impl {
   Impl(const Config& c, const DaemonOptions& o);

@@ -24,13 +24,6 @@ namespace {
 
 constexpr int kJpegQuality = 80;
 
-void lower_this_threads_priority() {
-  const auto tid = static_cast<id_t>(gettid());
-  errno = 0;
-  const int nice = getpriority(PRIO_PROCESS, tid);
-  if (errno == 0) (void)setpriority(PRIO_PROCESS, tid, std::min(nice + 10, 19));
-}
-
 void fill(cdpr::image_t& m, const ImageCopy& c, std::vector<std::uint8_t>&& jpeg) {
   m.utime = io::monotonic_now_ns() / 1000;
   m.frame_utime = c.capture_ns / 1000;

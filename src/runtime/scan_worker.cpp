@@ -19,6 +19,7 @@
 #include "cdpr/control/controller.hpp"
 #include "cdpr/core/atomic_file.hpp"
 #include "cdpr/scan/plan.hpp"
+#include "daemon_impl.hpp"
 
 namespace cdpr::runtime {
 
@@ -169,6 +170,9 @@ bool ScanWorker::collect(ScanOutcome& out) { return outcomes_.try_pop(out); }
 
 void ScanWorker::run() {
   pthread_setname_np(pthread_self(), "cdpr-scan");
+  // nice +10: a frame's grab, render (sim) or PNG encoding must not delay the link or the
+  // simulated board (their silence is a fault) nor the frame path.
+  lower_this_threads_priority();
   ScanRequest r;
   for (;;) {
     const std::uint32_t seen = posted_.load(std::memory_order_acquire);
