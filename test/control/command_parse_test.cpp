@@ -36,3 +36,29 @@ TEST(CommandParse, UnknownNameShowsControlAndNonAsciiBytesEscaped) {
 
 }  // namespace
 }  // namespace cdpr::control
+
+namespace cdpr::control {
+namespace {
+
+TEST(CommandParse, ScanCarriesThePlanAndTheOutputFolder) {
+  const std::string text = scan_command_text("/p/PLAN.csv", "/p/out");
+  auto ok = parse_command(1, "scan", {}, text);
+  ASSERT_TRUE(ok.has_value()) << ok.error().message;
+  EXPECT_EQ(ok->kind, CommandKind::scan);
+  auto parts = split_scan_command_text(ok->text);
+  ASSERT_TRUE(parts.has_value());
+  EXPECT_EQ(parts->first, "/p/PLAN.csv");
+  EXPECT_EQ(parts->second, "/p/out");
+  const double speed[] = {15.0};
+  EXPECT_TRUE(parse_command(2, "scan", speed, text).has_value());
+  for (const char* bad : {"", "/p/PLAN.csv", "/p/PLAN.csv\n", "\n/p/out", "/a\n/b\n/c"}) {
+    auto r = parse_command(3, "scan", {}, bad);
+    ASSERT_FALSE(r.has_value()) << bad;
+    EXPECT_EQ(r.error().message.find('\n'), std::string::npos) << r.error().message;
+  }
+  const double zero[] = {0.0};
+  EXPECT_FALSE(parse_command(4, "scan", zero, text).has_value());
+}
+
+}  // namespace
+}  // namespace cdpr::control
