@@ -10,6 +10,7 @@ namespace {
 constexpr double kMeasureTimeoutS = 10.0;   // at a section, for scan.offset_frames camera measurements
 constexpr double kRotaryTimeoutS = 120.0;   // for the rotary axis to reach a view's angle
 constexpr double kRotaryToleranceDeg = 0.02;  // reported vs commanded angle (a few board steps)
+constexpr int kGotoTries = 3;  // gotos per section that may end off their target
 
 }  // namespace
 
@@ -96,7 +97,12 @@ void ScanSequencer::next_row(control::Controller& ctl, double now_s) {
     return;
   }
   section_offset_ = offset;
-  const Eigen::Vector2d target = cfg_.pose_for(offset);
+  goto_tries_ = 1;
+  submit_goto(ctl, now_s);
+}
+
+void ScanSequencer::submit_goto(control::Controller& ctl, double now_s) {
+  const Eigen::Vector2d target = cfg_.pose_for(section_offset_);
   goto_.id = next_goto_id_--;
   goto_.args.clear();
   goto_.args.push_back(target.x());
@@ -105,7 +111,7 @@ void ScanSequencer::next_row(control::Controller& ctl, double now_s) {
   const control::CommandAck a = ctl.submit(goto_, now_s);
   if (!a.accepted) {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "section at %g mm: ", offset);
+    std::snprintf(buf, sizeof buf, "section at %g mm: ", section_offset_);
     fail(buf + a.reason);
     return;
   }
@@ -145,6 +151,13 @@ void ScanSequencer::step(control::Controller& ctl, control::MotionLink& link, co
           char buf[96];
           std::snprintf(buf, sizeof buf, "section at %g mm: goto ", section_offset_);
           fail(buf + st.finished_reason);
+          break;
+        }
+        if (!st.finished_reason.empty() && goto_tries_ < kGotoTries) {
+          // Ended off its target after the goto's own corrections (a loaded machine, a bump):
+          // once more from where it is; after that the section stays where the camera measures it.
+          ++goto_tries_;
+          submit_goto(ctl, now_s);
           break;
         }
         phase_ = Phase::measuring;

@@ -1,6 +1,7 @@
 // The profile scan on the robot (`cdpr ctl scan PLAN.csv --out DIR`), on the control thread:
 // for each section of the plan a goto of the effector (the head rides on it) with the visual
-// servo, checked at rest like every goto; the section's offset measured by the robot camera (the
+// servo, checked at rest like every goto (one that ends off its target is repeated, at most
+// three gotos per section); the section's offset measured by the robot camera (the
 // mean of scan.offset_frames effector measurements at rest, projected on the object's axis); for
 // each view the rotary axis turned to the view's angle, the board's report awaited, scan.settle_s
 // waited, and the ScanWorker asked to grab the head camera's frame and write it with its plan row.
@@ -46,6 +47,8 @@ class ScanSequencer {
   enum class Phase { idle, beginning, to_section, measuring, turning, settling, grabbing, committing, aborting };
 
   void next_row(control::Controller& ctl, double now_s);
+  /// The goto to the current section (refused: the scan fails).
+  void submit_goto(control::Controller& ctl, double now_s);
   /// The phases that wait for the worker (begin, grab, commit, abort): the request handed over,
   /// its outcome taken.
   void worker_step(control::Controller& ctl, double now_s, SpscQueue<AckSample>& acks);
@@ -69,6 +72,7 @@ class ScanSequencer {
   std::vector<double> section_errors_;  ///< measured - nominal, per section (capacity reserved at start)
   control::ControllerCommand goto_;
   std::int64_t next_goto_id_ = -1;
+  int goto_tries_ = 0;
   double deadline_s_ = 0;
   double settle_until_s_ = 0;
   std::uint64_t last_generation_ = 0;
