@@ -14,6 +14,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <cmath>
 #include <mutex>
 #include <vector>
@@ -83,6 +85,13 @@ class InstantLink final : public control::MotionLink {
     return {};
   }
   Result<void> queue_wait_idle() override { return {}; }
+  Result<void> queue_rotary_move(double angle_deg, double) override {
+    snap_.rotary_valid = true;
+    snap_.reported_rotary_deg = angle_deg;
+    ++rotary_moves;
+    return {};
+  }
+  std::atomic<int> rotary_moves{0};
   std::size_t queue_space() const override { return 8; }
   bool drained() const override { return true; }
   void feed_hold() override {}
@@ -208,6 +217,77 @@ TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunningJpegDecode
 
 TEST(PipelineAllocation, FrameToMotionDoesNotAllocateOrLockOnceRunningFramesDecodedInTheSource) {
   frame_to_motion_does_not_allocate_or_lock(true);
+}
+
+// A scan between its goto and its grab (the section measured at rest, the rotary axis turned,
+// the settle wait): the control thread neither allocates nor locks. The head camera's frame and
+// the files are the scan worker's (its own thread; not reached in the counted window).
+TEST(PipelineAllocation, ScanBetweenGotoAndGrabDoesNotAllocateOrLock) {
+  Config cfg = load_config(CDPR_SOURCE_DIR "/config/sim.yaml");
+  cfg.scan.settle_s = 2.0;
+  const Eigen::Vector2d at = cfg.scan.pose_for(6.0);
+  auto cam = sim::SimCamera::create(cfg.robot, cfg.drives, cfg.vision, cfg.sim);
+  ASSERT_TRUE(cam) << cam.error().message;
+  std::vector<std::vector<std::uint8_t>> jpegs(4);
+  for (std::size_t i = 0; i < jpegs.size(); ++i) {
+    ASSERT_TRUE((*cam)->render_jpeg(at + Eigen::Vector2d(0.004 * static_cast<double>(i), 0.0), jpegs[i]));
+  }
+  auto pool = io::FramePool::create(4, 1920, 1080);
+  ASSERT_TRUE(pool);
+  Pipeline pipe(std::move(*pool), 1.0 / cfg.control.loop_rate_hz);
+  std::int64_t now_ns = 1'000'000'000;
+  ReplaySource source(std::move(jpegs), &now_ns, false);
+  auto det = vision::LandmarkDetector::create(cfg.vision);
+  ASSERT_TRUE(det);
+  LinkChannel channel;
+  InstantLink link;
+  LinkService service(channel, link);
+  LinkProxy proxy(channel, 0.5);
+  CaptureStage capture(source, pipe, cfg.capture.frame_timeout_s);
+  VisionStage vision(*det, pipe, true, nullptr);
+  std::atomic<int> grabs{0};
+  ScanCaptureFn head = [&grabs](const ScanRequest&) -> Result<ScanImage> {
+    ++grabs;
+    return ScanImage{4, 4, std::vector<std::uint8_t>(16, 0)};
+  };
+  ControlStage control(cfg, *RobotModel::create(cfg.robot, cfg.drives), proxy, pipe, "", true, head);
+  auto step = [&](int k) {
+    if (k % 33 == 0) {
+      (void)capture.step();
+      (void)vision.step();
+    }
+    service.service_once();
+    control.step(now_ns);
+    now_ns += 2'000'000;
+  };
+  const std::string dir = testing::TempDir() + "/scan_alloc";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/plan.csv") << "image,offset_mm,angle_deg\na.png,6,0\nb.png,6,45\n";
+  auto c = control::parse_command(7, "scan", {}, control::scan_command_text(dir + "/plan.csv", dir + "/out"));
+  ASSERT_TRUE(c) << c.error().message;
+  load_scan_plan(*c);  // as the telemetry thread does
+  ASSERT_EQ(c->points.size(), 2u) << c->points_error;
+  for (int k = 0; k < 200; ++k) step(k);  // tracking found
+  ASSERT_TRUE(pipe.commands.try_push(*c));
+  // Until the section's goto ended (its planning allocates: command handling).
+  int k = 0;
+  for (; k < 20000 && !(control.controller().status().finished_id < 0); ++k) step(k);
+  ASSERT_LT(control.controller().status().finished_id, 0) << control.controller().status().finished_reason;
+  long allocations = 0, locks = 0;
+  {
+    const test::AllocationGate gate;
+    const LockGate lock_gate;
+    for (int i = 0; i < 700; ++i) step(k++);  // measuring (5 frames), turning, 0.9 s of the 2 s settle
+    allocations = gate.count();
+    locks = lock_gate.count();
+  }
+  EXPECT_EQ(link.rotary_moves.load(), 1);  // the window did reach the rotary move and its settle
+  EXPECT_EQ(grabs.load(), 0);
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(locks, 0);
+  for (int i = 0; i < 3000 && grabs.load() < 2; ++i) step(k++);
+  EXPECT_EQ(grabs.load(), 2);
 }
 
 }  // namespace
