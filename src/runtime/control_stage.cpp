@@ -197,6 +197,7 @@ void ControlStage::adopt_self_calibration() {
     self_calibration_generation_ = ctl_.status().calibration_generation;
   }
   if (!self_calibration_pending_) return;
+  if (scan_.active()) return;  // not between a scan's sections: its offsets would mix two models
   if (ctl_.status().calibration_generation != self_calibration_generation_) {
     self_calibration_pending_ = false;  // a calibration came first: this one corrected the old model
     return;
