@@ -21,6 +21,7 @@
 #include "cdpr/scan/reconstruct.hpp"
 #include "cdpr/scan/segment.hpp"
 #include "cdpr/sim/scan_render.hpp"
+#include "support/closed_loop_turn.hpp"
 #include "daemon_client_support.hpp"
 #include "daemon_process_support.hpp"
 #include "run_program.hpp"
@@ -134,6 +135,7 @@ void write_plan(const std::string& path, const std::vector<double>& offsets, int
 }
 
 TEST(DaemonScan, ScansTheConnectorOnTheSimulatedRobotAndReconstructsIt) {
+  const ClosedLoopTurn turn;  // a closed-loop run of its own: not alongside the others
   const std::string dir = testing::TempDir() + "/daemon_scan";
   fs::remove_all(dir);
   fs::create_directories(dir);
