@@ -20,6 +20,7 @@
 #include "cdpr/runtime/image_tap.hpp"
 #include "cdpr/runtime/link_proxy.hpp"
 #include "cdpr/runtime/pipeline.hpp"
+#include "cdpr/runtime/scan_worker.hpp"
 #include "cdpr/runtime/thread_stats.hpp"
 #include "cdpr/vision/detector.hpp"
 
@@ -56,6 +57,9 @@ class SharedText {
 void name_this_thread(const char* name);
 /// SCHED_FIFO `priority` for the calling thread (0: leave it); refused: a warning on stderr.
 void raise_priority(const char* thread, int priority);
+/// nice +10 for the calling thread (the image and scan workers: never before the frame path,
+/// the link or the simulated board).
+void lower_this_threads_priority();
 
 struct Daemon::Impl {
   Impl(const Config& c, const DaemonOptions& o);
@@ -84,6 +88,8 @@ struct Daemon::Impl {
   LinkChannel link_channel{};
   std::optional<vision::LandmarkDetector> detector;
   std::unique_ptr<ImageTap> image_tap;  ///< vision -> image thread; null when lcm.image_rate_hz is 0
+  /// The head camera of `scan` commands (scan.capture); empty: they are refused.
+  ScanCaptureFn scan_capture;
 
   // Off the frame path.
   SharedText camera_text{};  ///< the camera status as text (telemetry thread)
