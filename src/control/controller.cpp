@@ -143,8 +143,22 @@ CommandAck Controller::submit_immediate(const ControllerCommand& cmd, double now
     ack.reason = "nothing to clear: not in fault";
     return ack;
   }
+  if (clear_id_ != 0) {
+    ack.reason = "fault not cleared: a clear is already running";
+    return ack;
+  }
   loop_.request_clear_fault();
   loop_.tick(now_s);
+  if (loop_.clearing()) {  // the board's reset and unlock take a while: answered by a later tick
+    clear_id_ = cmd.id;
+    ack.deferred = true;
+    return ack;
+  }
+  return clear_ended(cmd.id);
+}
+
+CommandAck Controller::clear_ended(std::int64_t id) {
+  CommandAck ack{id, false, {}};
   if (link_.snapshot().fault != LinkFault::none || loop_.state() == MotionLoopState::fault) {
     ack.reason = "fault not cleared: " + (loop_.error().empty() ? link_.snapshot().fault_reason : loop_.error());
     return ack;
@@ -433,6 +447,10 @@ ControllerOutput Controller::tick(const ControllerInput& in) {
     }
   } else {
     loop_.tick(now_s);  // keeps the link serviced (status polling, replies)
+  }
+  if (clear_id_ != 0 && !loop_.clearing()) {
+    deferred_ack_ = clear_ended(clear_id_);
+    clear_id_ = 0;
   }
   if (status_.mode != Mode::fault && link_.snapshot().fault != LinkFault::none) {
     enter_fault(link_.snapshot().fault_reason);

@@ -152,12 +152,22 @@ void MotionLoop::tick(double now_s) {
     state_ = MotionLoopState::fault;
     error_ = link_.snapshot().fault_reason;
   }
-  if (clear_req_.exchange(false)) {
-    if (auto r = link_.clear_fault(); r) {
-      if (state_ == MotionLoopState::fault) state_ = MotionLoopState::idle;
-      error_.clear();
-    } else {
-      error_ = r.error().message;
+  if (clear_req_.exchange(false) && !clearing_) {
+    clearing_ = true;
+    link_.begin_clear_fault();
+  }
+  if (clearing_) {
+    // The clear runs in the link (its reset, the board's welcome, the unlock): its outcome comes
+    // on a later tick, or on this one from a link whose clear does not wait.
+    if (auto r = link_.take_clear_outcome()) {
+      clearing_ = false;
+      ++clears_ended_;
+      if (*r) {
+        if (state_ == MotionLoopState::fault) state_ = MotionLoopState::idle;
+        error_.clear();
+      } else {
+        error_ = r->error().message;
+      }
     }
   }
   const LinkSnapshot& snap = link_.snapshot();

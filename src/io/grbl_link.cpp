@@ -239,6 +239,7 @@ void GrblLink::poll() {
       (void)write_realtime(kReset);
     }
   }
+  if (clear_phase_ != ClearPhase::none) advance_clear();
   update_snapshot();
 }
 
@@ -548,64 +549,6 @@ void GrblLink::latch_fault(LinkFault kind, std::string reason, bool stop_motion)
   update_snapshot();
 }
 
-Result<void> GrblLink::clear_fault() {
-  if (!port_.is_open()) {
-    return fail("grbl link: the port is gone (" + snap_.fault_reason + "); waiting for it to come back");
-  }
-  const double timeout = board_.response_timeout_s;
-  // A reset we sent (emergency stop, stop sequence) must have completed first.
-  if (stop_phase_ != StopPhase::none || expect_welcome_) {
-    if (stop_phase_ == StopPhase::hold_sent) {
-      stop_phase_ = StopPhase::reset_sent;
-      expect_welcome_ = true;
-      (void)write_realtime(kReset);
-    }
-    auto saved = snap_.fault;
-    snap_.fault = LinkFault::none;  // let wait_for() run
-    auto r = wait_for([&] { return stop_phase_ == StopPhase::none && !expect_welcome_; }, timeout);
-    if (snap_.fault == LinkFault::none) snap_.fault = saved;
-    if (!r) return fail("grbl link: board did not come back after reset: " + r.error().message);
-  }
-  if (snap_.fault == LinkFault::alarm || snap_.fault == LinkFault::board_reset || snap_.fault == LinkFault::no_response) {
-    // grbl waits for a reset after a critical alarm ("[MSG:Reset to continue]"); a reset while
-    // idle or in alarm is harmless, so always give one and wait for the welcome.
-    expect_welcome_ = true;
-    if (auto w = write_realtime(kReset); !w) return fail("grbl link: " + w.error().message);
-    const auto saved_fault = snap_.fault;
-    snap_.fault = LinkFault::none;
-    first_unanswered_poll_s_ = -1;
-    auto r = wait_for([&] { return !expect_welcome_; }, timeout);
-    if (!r) {
-      if (snap_.fault == LinkFault::none) snap_.fault = saved_fault;
-      return fail("grbl link: board did not come back after reset: " + r.error().message);
-    }
-  }
-  const LinkFault saved = snap_.fault;
-  const std::string saved_reason = snap_.fault_reason;
-  snap_.fault = LinkFault::none;
-  snap_.fault_reason.clear();
-  discard_all();
-  auto st = query_status();
-  if (st && st->state == GrblState::alarm) {
-    auto u = command("$X", timeout);
-    if (!u) {
-      snap_.fault = saved;
-      snap_.fault_reason = saved_reason;
-      return fail("grbl link: unlock ($X) failed: " + u.error().message);
-    }
-    st = query_status();
-  }
-  if (!st) {
-    snap_.fault = saved;
-    snap_.fault_reason = saved_reason;
-    return fail("grbl link: " + st.error().message);
-  }
-  need_preamble_ = true;
-  holding_ = false;
-  update_snapshot();
-  return {};
-}
-
 // ---------------------------------------------------------------------------------------------
 // Blocking bring-up calls
 
@@ -704,6 +647,15 @@ void GrblLink::update_snapshot() {
     snap_.state = LinkState::running;
   } else {
     snap_.state = LinkState::idle;
+  }
+  // Until a clear has ended its outcome is unknown: the fault it clears is what is shown (the
+  // phases run with the fault lifted, as the blocking clear always did).
+  clear_hides_ = clear_phase_ != ClearPhase::none && clear_shown_fault_ != LinkFault::none;
+  if (clear_hides_) {
+    shown_ = snap_;  // strings assign into reused capacity
+    shown_.fault = clear_shown_fault_;
+    shown_.fault_reason = clear_shown_reason_;
+    shown_.state = LinkState::fault;
   }
 }
 

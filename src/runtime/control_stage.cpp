@@ -17,10 +17,10 @@ bool moving_mode(control::Mode m) {
 
 std::string under(const std::string& dir, const char* name) { return dir.empty() ? "" : dir + "/" + name; }
 
-AckSample make_ack(const control::ControllerCommand& c, bool accepted, bool done, bool ok, std::string reason) {
+AckSample make_ack(std::int64_t id, control::CommandKind kind, bool accepted, bool done, bool ok, std::string reason) {
   AckSample a;
-  a.id = c.id;
-  a.name = to_string(c.kind);
+  a.id = id;
+  a.name = to_string(kind);
   a.accepted = accepted;
   a.done = done;
   a.succeeded = ok;
@@ -66,18 +66,23 @@ ControlStage::ControlStage(const Config& cfg, const RobotModel& model, control::
 void ControlStage::take_commands(double now_s) {
   while (p_.commands.try_pop(cmd_)) {
     const control::CommandAck a = ctl_.submit(cmd_, now_s);
-    using control::CommandKind;
-    const bool immediate = cmd_.kind == CommandKind::stop || cmd_.kind == CommandKind::estop || cmd_.kind == CommandKind::clear;
-    if (!a.accepted) {
-      (void)p_.acks.try_push(make_ack(cmd_, false, true, false, a.reason));
-      continue;
-    }
-    (void)p_.acks.try_push(make_ack(cmd_, true, false, false, ""));
-    if (immediate) {
-      (void)p_.acks.try_push(make_ack(cmd_, true, true, true, ""));
-    } else {
-      active_kind_ = cmd_.kind;
-    }
+    if (a.deferred) continue;  // answered by push_deferred_ack() on a later step
+    push_ack(cmd_.kind, a);
+  }
+}
+
+void ControlStage::push_ack(control::CommandKind kind, const control::CommandAck& a) {
+  using control::CommandKind;
+  const bool immediate = kind == CommandKind::stop || kind == CommandKind::estop || kind == CommandKind::clear;
+  if (!a.accepted) {
+    (void)p_.acks.try_push(make_ack(a.id, kind, false, true, false, a.reason));
+    return;
+  }
+  (void)p_.acks.try_push(make_ack(a.id, kind, true, false, false, ""));
+  if (immediate) {
+    (void)p_.acks.try_push(make_ack(a.id, kind, true, true, true, ""));
+  } else {
+    active_kind_ = kind;
   }
 }
 
@@ -161,6 +166,8 @@ void ControlStage::step(std::int64_t now_ns) {
     used_ns_ = io::monotonic_now_ns();
   }
   const control::ControllerStatus& st = tick_controller(ctl_, worker_, input_);
+  // A clear's answer, once the link's clear has ended (the only command answered later).
+  if (auto a = ctl_.take_deferred_ack()) push_ack(control::CommandKind::clear, *a);
   p_.mode.store(static_cast<int>(st.mode), std::memory_order_relaxed);
   report_finished(st);
   // At the state rate, and at once on the tick that first used a new frame: a client sees a

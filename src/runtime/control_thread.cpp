@@ -17,10 +17,10 @@ namespace cdpr::runtime {
 
 namespace {
 
-// How long a `clear` may hold the control thread waiting for the link thread: long enough for
-// the board's reset and welcome, but never as long as the watchdog's feed period (the shipped
-// unit's WatchdogSec=2s is fed every second while the control loop ticks). A link thread busy
-// reopening a port answers later; the clear is refused as busy and can be sent again.
+// How long a `clear` waits for the link thread's answer (the control thread goes on ticking
+// meanwhile; the clear is answered on the tick that sees the outcome): long enough for the
+// board's reset and welcome. A link thread busy reopening a port answers later; the clear is
+// refused as busy and can be sent again.
 double clear_wait_s(double response_timeout_s) {
   constexpr double kMaxClearWaitS = 0.75;
   return std::min(response_timeout_s + 1.0, kMaxClearWaitS);

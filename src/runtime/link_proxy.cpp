@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <thread>
+#include <utility>
 
 
 namespace cdpr::runtime {
@@ -84,25 +85,57 @@ void LinkProxy::emergency_stop() {
   push(LinkRequest::Kind::emergency_stop);
 }
 
+void LinkProxy::begin_clear_fault() {
+  clear_outcome_.reset();
+  if (!push(LinkRequest::Kind::clear_fault)) {
+    clear_outcome_ = fail("link: request queue full");
+    return;
+  }
+  clear_seq_ = pushed_;
+  clear_deadline_ = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                          std::chrono::duration<double>(clear_timeout_s_));
+}
+
+std::optional<Result<void>> LinkProxy::take_clear_outcome() {
+  if (clear_outcome_) return std::exchange(clear_outcome_, std::nullopt);
+  if (clear_seq_ == 0) return std::nullopt;
+  if (last_.clear_sequence >= clear_seq_) {
+    clear_seq_ = 0;
+    if (last_.clear_ok) return Result<void>{};
+    return fail(last_.clear_error.empty() ? std::string("clear fault failed") : last_.clear_error);
+  }
+  if (std::chrono::steady_clock::now() < clear_deadline_) return std::nullopt;
+  clear_seq_ = 0;  // its answer, if it still comes, is not this clear's any more
+  return fail("link thread did not answer the clear-fault request in time (busy reopening the board's port?): send clear again");
+}
+
 Result<void> LinkProxy::clear_fault() {
-  if (!push(LinkRequest::Kind::clear_fault)) return fail("link: request queue full");
-  const std::uint64_t seq = pushed_;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(clear_timeout_s_);
-  while (std::chrono::steady_clock::now() < deadline) {
+  begin_clear_fault();
+  while (true) {
     poll();
-    if (last_.clear_sequence >= seq) {
-      if (last_.clear_ok) return {};
-      return fail(last_.clear_error.empty() ? std::string("clear fault failed") : last_.clear_error);
-    }
+    if (auto outcome = take_clear_outcome()) return *outcome;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  return fail("link thread did not answer the clear-fault request in time (busy reopening the board's port?): send clear again");
+}
+
+// A clear runs in the link's poll()s: while it does, the requests after it wait (in the order
+// they were made, as when the clear blocked the link thread).
+bool LinkService::clear_running() {
+  if (clear_running_seq_ == 0) return false;
+  auto outcome = link_.take_clear_outcome();
+  if (!outcome) return true;
+  clear_ok_ = outcome->has_value();
+  clear_error_ = clear_ok_ ? std::string() : outcome->error().message;
+  clear_sequence_ = clear_running_seq_;
+  executed_ = clear_running_seq_;
+  clear_running_seq_ = 0;
+  return false;
 }
 
 int LinkService::service_once() {
   int n = 0;
   LinkRequest r;
-  while (channel_.requests().try_pop(r)) {
+  while (!clear_running() && channel_.requests().try_pop(r)) {
     ++n;
     switch (r.kind) {
       case LinkRequest::Kind::move:
@@ -118,17 +151,15 @@ int LinkService::service_once() {
       case LinkRequest::Kind::resume: link_.resume(); break;
       case LinkRequest::Kind::stop: link_.stop(); break;
       case LinkRequest::Kind::emergency_stop: link_.emergency_stop(); break;
-      case LinkRequest::Kind::clear_fault: {
-        auto c = link_.clear_fault();
-        clear_ok_ = c.has_value();
-        clear_error_ = c ? std::string() : c.error().message;
-        clear_sequence_ = r.sequence;
-        break;
-      }
+      case LinkRequest::Kind::clear_fault:
+        link_.begin_clear_fault();
+        clear_running_seq_ = r.sequence;
+        continue;  // executed once it has ended
     }
     executed_ = r.sequence;
   }
   link_.poll();
+  (void)clear_running();  // a clear that ended in this poll is reported now
   LinkReport& out = channel_.reports().write_slot();
   out.snapshot = link_.snapshot();
   out.queue_space = link_.queue_space();

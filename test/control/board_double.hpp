@@ -23,6 +23,7 @@ class BoardDouble : public control::MotionLink {
   explicit BoardDouble(const double* now_s) : now_s_(now_s) {}
   void poll() override {
     ++snap_.stats.status_reports;
+    if (clear_left_ > 0 && --clear_left_ == 0) clear_outcome_ = clear_fault();
     const double now = *now_s_;
     while (!queue_.empty()) {
       Line& l = queue_.front();
@@ -77,6 +78,15 @@ class BoardDouble : public control::MotionLink {
     snap_.fault_reason.clear();
     return {};
   }
+  /// With clear_polls > 0 a clear ends that many poll()s later, as a real board's reset and
+  /// unlock take a while.
+  void begin_clear_fault() override {
+    if (clear_polls == 0) {
+      clear_outcome_ = clear_fault();
+      return;
+    }
+    clear_left_ = clear_polls;
+  }
   const control::LinkSnapshot& snapshot() const override { return snap_; }
   void raise(control::LinkFault f, std::string why) {
     snap_.fault = f;
@@ -84,6 +94,7 @@ class BoardDouble : public control::MotionLink {
   }
 
   int moves = 0;
+  int clear_polls = 0;
   control::LinkSnapshot snap_ = [] {
     control::LinkSnapshot s;
     s.state = control::LinkState::idle;
@@ -102,6 +113,7 @@ class BoardDouble : public control::MotionLink {
   };
   const double* now_s_;
   double line_free_s_ = 0;
+  int clear_left_ = 0;
   std::deque<Line> queue_;
 };
 

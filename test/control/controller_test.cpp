@@ -288,6 +288,42 @@ TEST(Controller, EmergencyStopLatchesUntilCleared) {
   EXPECT_TRUE(rig.send(6, "goto", {500, 500}).accepted);
 }
 
+// A clear the board takes a while over is answered on a later tick: submit() returns at once
+// (deferred, the control loop keeps ticking), the mode stays fault until the clear has ended,
+// a second clear meanwhile is refused, and the answer is handed over once.
+TEST(Controller, ASlowClearIsAnsweredOnALaterTickWithoutWaiting) {
+  Rig rig;
+  rig.board.clear_polls = 5;
+  rig.step();
+  ASSERT_TRUE(rig.send(1, "estop").accepted);
+  rig.step();
+  ASSERT_EQ(rig.ctl->status().mode, Mode::fault);
+  const CommandAck first = rig.send(2, "clear");
+  EXPECT_TRUE(first.deferred);
+  EXPECT_FALSE(rig.ctl->take_deferred_ack().has_value());
+  const CommandAck second = rig.send(3, "clear");
+  EXPECT_FALSE(second.accepted);
+  EXPECT_FALSE(second.deferred);
+  EXPECT_NE(second.reason.find("already running"), std::string::npos) << second.reason;
+  std::optional<CommandAck> answer;
+  int ticks = 0;
+  while (!answer && ticks < 100) {
+    rig.step();
+    ++ticks;
+    answer = rig.ctl->take_deferred_ack();
+    if (!answer) {
+      EXPECT_EQ(rig.ctl->status().mode, Mode::fault) << "tick " << ticks;
+    }
+  }
+  ASSERT_TRUE(answer.has_value());
+  EXPECT_EQ(answer->id, 2);
+  EXPECT_TRUE(answer->accepted) << answer->reason;
+  EXPECT_EQ(ticks, 5);  // one link poll per control tick
+  EXPECT_EQ(rig.ctl->status().mode, Mode::idle);
+  EXPECT_FALSE(rig.ctl->take_deferred_ack().has_value());
+  EXPECT_TRUE(rig.send(4, "goto", {500, 500}).accepted);
+}
+
 TEST(Controller, LinkFaultAndLostCameraEndInFault) {
   Rig rig;
   for (int i = 0; i < 50; ++i) rig.step();

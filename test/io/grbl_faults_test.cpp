@@ -166,8 +166,15 @@ TEST(GrblFaults, EmergencyStopResetsAtOnceAndLatchesUntilCleared) {
   // Still latched however long we wait, and a new run is refused.
   EXPECT_FALSE(loop.start(traj.segments()).has_value());
   EXPECT_FALSE(r.link->queue_move({0, 0, 0, 0}, 100).has_value());
+  // The clear (reset, welcome, `$X`) runs over the loop's ticks, never inside one.
   loop.request_clear_fault();
-  loop.tick(0.0);
+  int ticks = 0;
+  do {
+    loop.tick(0.002 * ticks);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  } while (loop.clearing() && ++ticks < 5000);
+  EXPECT_GT(ticks, 1);
+  EXPECT_FALSE(loop.clearing());
   EXPECT_EQ(loop.state(), MotionLoopState::idle) << loop.error();
   EXPECT_EQ(r.sim->state_name(), "Idle");
   EXPECT_EQ(r.link->snapshot().fault, LinkFault::none);

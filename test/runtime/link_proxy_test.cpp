@@ -1,10 +1,13 @@
 // LinkProxy / LinkService: requests reach the real link in order, the proxy's view is
-// conservative until the link thread has caught up, clear_fault waits for the answer.
+// conservative until the link thread has caught up, a clear is answered without either side
+// waiting (clear_fault() is the blocking form).
 #include "cdpr/runtime/link_proxy.hpp"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -14,7 +17,11 @@ namespace {
 // A link that executes moves at once when told to (drain()).
 class FakeLink final : public control::MotionLink {
  public:
-  void poll() override { ++polls; }
+  void poll() override {
+    ++polls;
+    // A clear that takes clear_polls link steps (a real board's reset, welcome and unlock).
+    if (clear_left > 0 && --clear_left == 0) clear_outcome_ = clear_now();
+  }
   Result<void> queue_move(const std::array<double, 4>& axis_mm, double) override {
     if (snap_.fault != control::LinkFault::none) return fail("faulted");
     moves.push_back(axis_mm[0]);
@@ -41,6 +48,19 @@ class FakeLink final : public control::MotionLink {
     snap_.state = control::LinkState::fault;
   }
   Result<void> clear_fault() override {
+    if (clear_polls == 0) return clear_now();
+    begin_clear_fault();  // the blocking form: poll until it has ended
+    while (clear_left > 0) poll();
+    return *take_clear_outcome();
+  }
+  void begin_clear_fault() override {
+    if (clear_polls == 0) {
+      clear_outcome_ = clear_now();
+      return;
+    }
+    clear_left = clear_polls;
+  }
+  Result<void> clear_now() {
     if (!clear_works) return fail("board still in alarm");
     snap_.fault = control::LinkFault::none;
     snap_.fault_reason.clear();
@@ -57,6 +77,8 @@ class FakeLink final : public control::MotionLink {
   std::vector<double> moves;
   int waits = 0, holds = 0, resumes = 0, stops = 0, polls = 0;
   bool clear_works = true;
+  int clear_polls = 0;  ///< link steps a clear takes (0: ends at once)
+  int clear_left = 0;
   control::LinkSnapshot snap_;
 };
 
@@ -150,6 +172,65 @@ TEST(LinkProxy, ClearFaultWaitsForTheLinkThreadsAnswer) {
   EXPECT_EQ(proxy.snapshot().fault, control::LinkFault::none);
   stop.store(true);
   link_thread2.join();
+}
+
+// A board's clear takes many link steps: each service round polls the link once and returns
+// (the link thread keeps its 1 ms period), the requests made after the clear wait until it has
+// ended, and the proxy answers on a later control tick, showing the fault until then.
+TEST(LinkProxy, AClearTakingManyLinkStepsBlocksNeitherThread) {
+  LinkChannel ch;
+  FakeLink real;
+  real.clear_polls = 5;
+  LinkService service(ch, real);
+  real.emergency_stop();
+  service.service_once();
+  LinkProxy proxy(ch, 10.0);
+  proxy.poll();
+  proxy.begin_clear_fault();
+  proxy.feed_hold();  // made after the clear: executed after it
+  EXPECT_FALSE(proxy.take_clear_outcome().has_value());
+  std::optional<Result<void>> outcome;
+  int rounds = 0;
+  while (!outcome && rounds < 50) {
+    const int polls_before = real.polls;
+    service.service_once();
+    ++rounds;
+    EXPECT_EQ(real.polls - polls_before, 1) << "round " << rounds;  // one step, not the whole clear
+    EXPECT_EQ(real.holds, 0) << "round " << rounds;
+    proxy.poll();
+    outcome = proxy.take_clear_outcome();
+    if (!outcome) {
+      EXPECT_EQ(proxy.snapshot().fault, control::LinkFault::emergency_stop) << "round " << rounds;
+    }
+  }
+  ASSERT_TRUE(outcome.has_value());
+  EXPECT_TRUE(outcome->has_value());
+  EXPECT_EQ(rounds, 5);
+  EXPECT_EQ(proxy.snapshot().fault, control::LinkFault::none);
+  EXPECT_FALSE(proxy.take_clear_outcome().has_value());  // handed over once
+  service.service_once();
+  EXPECT_EQ(real.holds, 1);
+}
+
+// The proxy's deadline for the answer is kept without waiting: until it passes there is no
+// outcome, then the clear is refused as unanswered (and a late answer is not taken for it).
+TEST(LinkProxy, AClearUnansweredPastItsDeadlineIsRefusedWithoutWaiting) {
+  LinkChannel ch;
+  LinkProxy proxy(ch, 0.05);
+  proxy.begin_clear_fault();
+  int ticks = 0;
+  std::optional<Result<void>> outcome;
+  const auto start = std::chrono::steady_clock::now();
+  while (!outcome && std::chrono::steady_clock::now() - start < std::chrono::seconds(5)) {
+    proxy.poll();
+    outcome = proxy.take_clear_outcome();
+    ++ticks;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_TRUE(outcome.has_value());
+  ASSERT_FALSE(outcome->has_value());
+  EXPECT_NE(outcome->error().message.find("did not answer"), std::string::npos);
+  EXPECT_GT(ticks, 1);  // each call returned at once while the deadline had not passed
 }
 
 TEST(LinkProxy, ClearFaultTimesOutWhenTheLinkThreadIsGone) {

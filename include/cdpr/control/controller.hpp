@@ -23,6 +23,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -78,6 +79,9 @@ struct CommandAck {
   std::int64_t id = 0;
   bool accepted = false;
   std::string reason;  ///< why refused (empty when accepted)
+  /// Not answered yet (a clear waiting for the board): Controller::take_deferred_ack() gives the
+  /// answer on a later tick.
+  bool deferred = false;
 };
 
 /// The latest camera measurement of the effector (from the vision thread's triple buffer).
@@ -208,6 +212,8 @@ class Controller {
   [[nodiscard]] ControllerOutput tick(const ControllerInput& in);
 
   const ControllerStatus& status() const { return status_; }
+  /// The answer to a command submit() deferred, once, after the tick() that has it.
+  std::optional<CommandAck> take_deferred_ack() { return std::exchange(deferred_ack_, std::nullopt); }
   const RobotModel& model() const { return model_; }
   /// A calibration made elsewhere (the drift monitor's self-calibration), applied now if the
   /// robot is at rest with no command running: the model is replaced (the motors stay where they
@@ -223,6 +229,10 @@ class Controller {
   enum class Phase { none, streaming, settling, measuring, solving, writing };
 
   CommandAck submit_immediate(const ControllerCommand& cmd, double now_s);  ///< stop, estop, clear
+  /// The answer to clear `id` once the link's clear has ended.
+  CommandAck clear_ended(std::int64_t id);
+  std::int64_t clear_id_ = 0;  ///< the clear whose link clear is running (0: none)
+  std::optional<CommandAck> deferred_ack_;
   /// The path a motion command asks for, planned from `from` (calibrate: to its first pose).
   Result<Path> plan_command(const ControllerCommand& cmd, const Eigen::Vector2d& from);
   Result<void> start_job(const ControllerCommand& cmd, const Path& path, bool will_servo, double now_s);

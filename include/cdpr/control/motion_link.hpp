@@ -4,13 +4,16 @@
 // turns every problem into a latched fault with a one-line reason.
 // Implementations: io/grbl_link.hpp (a grbl 1.1 board on a serial port) and test doubles.
 // Threads: all methods from one thread (the thread that owns the link: control or link thread);
-// no method blocks except clear_fault(), and poll()/queue_move() never allocate once running.
+// no method blocks except clear_fault() (its non-blocking form is begin_clear_fault()), and
+// poll()/queue_move() never allocate once running.
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <utility>
 
 #include "cdpr/core/result.hpp"
 #include "cdpr/robot/cable_count.hpp"
@@ -108,7 +111,18 @@ class MotionLink {
   /// Explicitly clears a latched fault (unlocking the board if it is in alarm). May block for
   /// up to the response timeout. Fails if the board cannot be brought back (e.g. port gone).
   virtual Result<void> clear_fault() = 0;
+  /// clear_fault() without blocking, for loops with a deadline of their own: starts the clear,
+  /// which poll() advances (the board's reset, its welcome, the unlock), and whose outcome
+  /// take_clear_outcome() hands over once it has ended; the snapshot keeps showing the fault
+  /// until then. The default runs clear_fault() at once (links whose clear does not wait).
+  virtual void begin_clear_fault() { clear_outcome_ = clear_fault(); }
+  /// The outcome of the clear begun by begin_clear_fault() once it has ended, and only once;
+  /// nullopt while it runs or when none was begun.
+  virtual std::optional<Result<void>> take_clear_outcome() { return std::exchange(clear_outcome_, std::nullopt); }
   virtual const LinkSnapshot& snapshot() const = 0;
+
+ protected:
+  std::optional<Result<void>> clear_outcome_;  ///< the ended clear, until taken
 };
 
 inline const char* to_string(LinkState s) {

@@ -45,7 +45,7 @@ class MotionLoop {
   /// Starts streaming; `segments` must stay alive until the run ends. Fails if not idle/ended.
   Result<void> start(std::span<const CableSegment> segments);
   /// One control tick at time now_s (seconds, any monotonic origin): no allocation, no blocking
-  /// (except a requested clear_fault, which waits for the board).
+  /// (a requested clear is begun on the link and its outcome taken on a later tick).
   void tick(double now_s);
 
   void request_stop() { stop_req_.store(true); }
@@ -55,6 +55,10 @@ class MotionLoop {
   MotionLoopState state() const { return state_; }
   const MotionTrack& track() const { return track_; }
   const std::string& error() const { return error_; }
+  /// A requested clear is running on the link (its outcome not yet taken).
+  bool clearing() const { return clearing_; }
+  /// Clears that have ended (succeeded or not): their outcome is in state() and error().
+  std::uint64_t clears_ended() const { return clears_ended_; }
 
   const MotionLink& link() const { return link_; }
   const ControlConfig& control() const { return control_; }
@@ -80,6 +84,8 @@ class MotionLoop {
   std::atomic<bool> stop_req_{false};
   std::atomic<bool> estop_req_{false};
   std::atomic<bool> clear_req_{false};
+  bool clearing_ = false;
+  std::uint64_t clears_ended_ = 0;
 };
 
 }  // namespace cdpr::control

@@ -104,8 +104,17 @@ class GrblLink final : public control::MotionLink {
   void resume() override;
   void stop() override;
   void emergency_stop() override;
+  /// Blocking: begin_clear_fault(), then poll() until it has ended (bring-up, `cdpr board`).
   Result<void> clear_fault() override;
-  const control::LinkSnapshot& snapshot() const override { return snap_; }
+  /// The clear as a state machine advanced by poll(), one step per call, never waiting: a reset
+  /// the stop sequence still owes, the board's reset and its welcome (alarm, unasked reset,
+  /// silence), a status report, `$X` if in alarm and a status after it; each wait ends at its
+  /// board.response_timeout_s deadline. Same outcomes and reasons as the blocking form.
+  void begin_clear_fault() override;
+  /// While a clear runs, the fault it clears (state fault); otherwise the link's own state.
+  const control::LinkSnapshot& snapshot() const override { return clear_hides_ ? shown_ : snap_; }
+  /// A clear is running (begun, not ended).
+  bool clearing() const { return clear_phase_ != ClearPhase::none; }
 
 
  private:
@@ -136,6 +145,29 @@ class GrblLink final : public control::MotionLink {
   Result<void> check_settings_kept();
   std::map<int, double> settings_baseline_;  ///< remember_settings()
   double now_s() const;
+  // The clear (grbl_link_clear.cpp): each phase waits for one thing, checked like wait_for()
+  // checks (what it waits for, then a fault, then the deadline).
+  enum class ClearPhase { none, stop_reset, fault_reset, status, unlock, unlock_reject, status_after_unlock };
+  void advance_clear();
+  void start_clear_phase(ClearPhase phase);
+  std::optional<Result<void>> clear_wait(bool done) const;
+  void end_clear_phase(Result<void> r);
+  void begin_fault_reset();
+  void begin_status_check();
+  void begin_unlock();
+  void end_unlock(Result<void> r);
+  void restore_fault_and_fail(std::string message);
+  void finish_clear(Result<void> r);
+  ClearPhase clear_phase_ = ClearPhase::none;
+  double clear_deadline_s_ = 0;
+  std::uint64_t clear_mark_ = 0;  ///< status reports (status phases) or banners (unlock) at the phase's start
+  control::LinkFault clear_saved_fault_ = control::LinkFault::none;
+  std::string clear_saved_reason_;
+  int clear_reject_code_ = 0;
+  control::LinkFault clear_shown_fault_ = control::LinkFault::none;  ///< the fault being cleared ...
+  std::string clear_shown_reason_;                                    ///< ... and its reason
+  bool clear_hides_ = false;  ///< snapshot() shows shown_: the link with the fault being cleared
+  control::LinkSnapshot shown_;
 
   SerialPort port_;
   BoardConfig board_;

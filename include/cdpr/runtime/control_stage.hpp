@@ -33,6 +33,8 @@ class ControlStage {
 
  private:
   void take_commands(double now_s);
+  /// A command's answer as acks: refused (done), or accepted and, for stop, estop and clear, done.
+  void push_ack(control::CommandKind kind, const control::CommandAck& a);
   void report_finished(const control::ControllerStatus& st);
   void push_state(const control::ControllerStatus& st, std::int64_t t0_ns);
   /// The drift monitor's self-calibration, applied at the first rest with no command running;

@@ -4,14 +4,18 @@
 // and publishes its snapshot through a triple buffer, stamped with how many requests it has
 // executed. The proxy's view is conservative until the link has caught up: a request not yet
 // executed counts as pending (drained() is false, queue space shrinks), a stop not yet executed
-// shows as a stop in progress, an emergency stop as a latched fault at once. clear_fault() is
-// the one call that waits for the link thread (MotionLink allows it to block).
+// shows as a stop in progress, an emergency stop as a latched fault at once. A clear never
+// blocks either thread: begin_clear_fault() sends the request, the link thread runs the real
+// link's clear through its poll()s (the requests after it wait their turn), and
+// take_clear_outcome() gives the answer -- or, after `clear_timeout_s` without one, a refusal to
+// send clear again. clear_fault() is the blocking form (it waits for that outcome).
 // Threads: LinkProxy on the control thread, LinkService on the link thread; no allocation on
 // either side while streaming (strings are assigned into reused capacity).
 #pragma once
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <string>
 
@@ -55,7 +59,7 @@ class LinkChannel {
 
 class LinkProxy final : public control::MotionLink {
  public:
-  /// `clear_timeout_s`: how long clear_fault() waits for the link thread.
+  /// `clear_timeout_s`: how long a clear waits for the link thread's answer.
   LinkProxy(LinkChannel& channel, double clear_timeout_s);
 
   void poll() override;
@@ -68,6 +72,8 @@ class LinkProxy final : public control::MotionLink {
   void stop() override;
   void emergency_stop() override;
   Result<void> clear_fault() override;
+  void begin_clear_fault() override;
+  std::optional<Result<void>> take_clear_outcome() override;
   const control::LinkSnapshot& snapshot() const override { return view_; }
 
  private:
@@ -81,6 +87,8 @@ class LinkProxy final : public control::MotionLink {
   std::uint64_t moves_pushed_ = 0;    // move and wait_idle requests pushed
   std::uint64_t last_stop_seq_ = 0;   // sequence of the last stop pushed
   std::uint64_t last_estop_seq_ = 0;  // ... emergency stop
+  std::uint64_t clear_seq_ = 0;       // ... the clear awaiting its answer (0: none)
+  std::chrono::steady_clock::time_point clear_deadline_{};
   control::LinkSnapshot view_;
 };
 
@@ -100,6 +108,9 @@ class LinkService {
   std::uint64_t clear_sequence_ = 0;
   bool clear_ok_ = false;
   std::string clear_error_;
+  std::uint64_t clear_running_seq_ = 0;  ///< the clear the link is running (0: none)
+  /// True while the link's clear runs; when it has ended, records its outcome first.
+  bool clear_running();
 };
 
 }  // namespace cdpr::runtime
