@@ -73,6 +73,10 @@ if(TARGET cdpr_apps_tests)
   target_sources(cdpr_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr/view_model.cpp)
   target_include_directories(cdpr_apps_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cdpr)
 endif()
+# GCC 12 reports std::regex's own internals as maybe-uninitialized when built with ASan (the
+# asan preset; as for src/io/lcm_bus.cpp): the warning is in libstdc++, not in these files.
+set_source_files_properties(apps/config_docs_test.cpp apps/version_cli_test.cpp integration/view_browser_test.cpp
+                            PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 
 # The Debian package, built from this build tree and unpacked (test/package/check_package.sh;
 # skipped with a message when dpkg-deb, lintian or systemd-analyze is missing).
