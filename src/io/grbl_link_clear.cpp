@@ -91,7 +91,14 @@ void GrblLink::end_clear_phase(Result<void> r) {
     case ClearPhase::stop_reset:
     case ClearPhase::fault_reset:
       if (snap_.fault == LinkFault::none && !(r && clear_phase_ == ClearPhase::fault_reset)) snap_.fault = clear_saved_fault_;
-      if (!r) return finish_clear(fail("grbl link: board did not come back after reset: " + r.error().message));
+      if (!r) {
+        // The reset went unanswered (a silent board drops what it receives): forget it, so the
+        // next clear sends a reset of its own instead of waiting for this one's welcome forever.
+        // A welcome that still comes reads as a reset of the board's own: a fault a clear ends.
+        expect_welcome_ = false;
+        stop_phase_ = StopPhase::none;
+        return finish_clear(fail("grbl link: board did not come back after reset: " + r.error().message));
+      }
       if (clear_phase_ == ClearPhase::stop_reset) return begin_fault_reset();
       return begin_status_check();
     case ClearPhase::status:

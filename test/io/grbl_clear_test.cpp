@@ -86,6 +86,14 @@ TEST(GrblClear, ClearOfABoardFallenSilentFailsAtItsDeadlineWithoutBlockingAPoll)
   EXPECT_GE(s.polls, 10);
   EXPECT_TRUE(s.fault_shown_throughout);
   EXPECT_NE(r.link->snapshot().fault, LinkFault::none);  // still latched
+  // The board answers again; it dropped the reset while silent. The next clear sends its own
+  // (it used to wait for the lost reset's welcome, and every clear failed until a reconnect).
+  r.sim->set_silent(false);
+  r.link->begin_clear_fault();
+  const ClearSteps again = run_clear(*r.link, r.link->snapshot().fault);
+  ASSERT_TRUE(again.outcome.has_value());
+  EXPECT_TRUE(again.outcome->has_value()) << again.outcome->error().message;
+  EXPECT_EQ(r.link->snapshot().fault, LinkFault::none);
 }
 
 // The port gone: the outcome is there at once (nothing to wait for), with the blocking reason.
