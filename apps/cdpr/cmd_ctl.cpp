@@ -201,7 +201,9 @@ std::string stop_after_interrupt(io::CommandClient& client, const io::CommandRep
   return stopped ? "interrupted: sent stop (accepted)" : "interrupted: sent stop, but the daemon did not acknowledge it";
 }
 
-void run_command(const CtlArgs& a, Context& ctx) {
+// The command as it goes out, checked here with the daemon's own rules first (exit 2, nothing
+// sent): its numbers, and the files a path or a scan names (the same host: ttl=0).
+io::CommandRequest checked_request(const CtlArgs& a) {
   const std::string& name = a.words[0];
   io::CommandRequest req;
   req.name = name;
@@ -231,6 +233,12 @@ void run_command(const CtlArgs& a, Context& ctx) {
     runtime::load_scan_plan(*c);
     if (!c->points_error.empty()) throw UsageError("ctl scan: " + c->points_error);
   }
+  return req;
+}
+
+void run_command(const CtlArgs& a, Context& ctx) {
+  const std::string& name = a.words[0];
+  const io::CommandRequest req = checked_request(a);
   if (!(a.timeout_s > 0) || !std::isfinite(a.timeout_s)) throw UsageError("--timeout-s must be a positive number");
   if (!(a.wait_timeout_s > 0) || !std::isfinite(a.wait_timeout_s)) {
     throw UsageError("--wait-timeout-s must be a positive number");
