@@ -15,6 +15,7 @@
 #include "cdpr/config/config.hpp"
 #include "cdpr/io/mjpeg_decoder.hpp"
 #include "cdpr/vision/detector.hpp"
+#include "run_program.hpp"
 
 namespace cdpr::runtime {
 namespace {
@@ -113,7 +114,8 @@ TEST(SimCameraSource, ACameraBumpTurnsTheCameraAndTheLandmarksAreRefitted) {
   cfg.sim.camera.rate_hz = 100;
   SimFault bump;
   bump.kind = SimFault::Kind::camera;
-  bump.at_s = 0.5;  // after the source is made (the times count from then)
+  // After the source is made (the times count from then), with room for slow runs (sanitizers).
+  bump.at_s = 0.5 * test::test_time_scale();
   bump.amount = Eigen::Vector2d(3.0, -2.0);
   cfg.sim.faults = {bump};
   const Eigen::Vector2d pose(512.3, 333.3);
@@ -127,7 +129,8 @@ TEST(SimCameraSource, ACameraBumpTurnsTheCameraAndTheLandmarksAreRefitted) {
   long refits_at_bump = -1;
   double worst_before_mm = 0, worst_after_mm = 0;
   int frames_before = 0, frames_after = 0;
-  for (int i = 0; i < 400 && frames_after < 5; ++i) {
+  const int max_frames = static_cast<int>(400 * test::test_time_scale());
+  for (int i = 0; i < max_frames && frames_after < 5; ++i) {
     auto st = (*src)->grab(frame, 1.0);
     ASSERT_TRUE(st) << st.error().message;
     ASSERT_EQ(*st, io::GrabStatus::frame);
